@@ -8,7 +8,9 @@ Prints Markdown tables:
     random rotations; face counts and the share of vertices within 0.5% of the bounding-box
     diagonal of their counterpart once the rotation is undone, for both modes;
  2. flow alignment: share of edges within 15 degrees of the local axis or its perpendicular, on a
-    long capsule and a bent tube at an oblique angle, for both modes;
+    long capsule and a bent tube at an oblique angle, for both modes and for adaptive with the
+    "quality" preset; then, on the 30k clouds, each of the preset's options alone in adaptive mode,
+    and the bent tube's body edges by the stage that made them (tiles, connectors, fill-up);
  3. speed: the native pipeline's seconds (kd-tree, leaf fit, total) for align axis/adaptive on 1
     and 2 threads at the given sizes (a bumpy, noisy ellipsoid like native/bench/benchmark.cpp's).
 """
@@ -81,17 +83,70 @@ def flow_table():
         ("bent tube (30k)", bent_tube(30000), bent_tube_axis, bent_tube_body),
         ("bent tube (120k)", bent_tube(120000), bent_tube_axis, bent_tube_body),
     ]
+    quality = dict(scanquad.PRESETS["quality"], align="adaptive")
+    modes = [("axis", {"align": "axis"}), ("adaptive", {"align": "adaptive"}), ("adaptive + quality", quality)]
     print("### Flow alignment (Figure 13)\n")
     print("| shape, oblique | align | faces | edges aligned (all) | edges aligned (body, no caps) |")
     print("|---|---|---|---|---|")
     for name, cloud, axis_of, body_of in shapes:
         pts = cloud @ OBLIQUE.T
-        for align in ("axis", "adaptive"):
-            m = scanquad.quad_mesh(pts, align=align)
-            print("| %s | %s | %d | %.1f%% | %.1f%% |" % (name, align, len(m.quads),
+        for label, options in modes:
+            m = scanquad.quad_mesh(pts, **options)
+            print("| %s | %s | %d | %.1f%% | %.1f%% |" % (name, label, len(m.quads),
                   100 * flow_alignment(m, axis_of, OBLIQUE), 100 * flow_alignment(m, axis_of, OBLIQUE, body_of)))
+            sys.stdout.flush()
     print("\nAn edge is aligned when it lies within 15 degrees of the local axis (the capsule's axis, "
-          "the bent tube's centre-line tangent) or of its perpendicular. Goal for adaptive: 80%.\n")
+          "the bent tube's centre-line tangent) or of its perpendicular. Goal for adaptive: 80%%. "
+          "\"quality\" is scanquad.PRESETS[\"quality\"] (%s) with align=\"adaptive\".\n"
+          % ", ".join("%s=%s" % kv for kv in sorted(quality.items()) if kv[0] != "align"))
+    defaults = {"rectify_iterations": 0, "smooth_iterations": 0, "reduce_singularities": False,
+                "fill_size_weight": 0.0, "subdivision_levels": 0}
+    options = [("none (raw)", {})] + [("%s=%s" % (k, quality[k]), {k: quality[k]})
+                                      for k in defaults if k in quality and quality[k] != defaults[k]]
+    options.append(("the whole quality preset", {k: v for k, v in quality.items() if k != "align"}))
+    print("### Flow alignment: the quality preset's options, one at a time (align=\"adaptive\")\n")
+    print("| option | " + " | ".join("%s: faces, all, body" % name for name, _, _, _ in shapes[::2]) + " |")
+    print("|---|" + "---|" * len(shapes[::2]))
+    for label, extra in options:
+        cells = []
+        for name, cloud, axis_of, body_of in shapes[::2]:
+            m = scanquad.quad_mesh(cloud @ OBLIQUE.T, align="adaptive", **extra)
+            cells.append("%d, %.1f%%, %.1f%%" % (len(m.quads), 100 * flow_alignment(m, axis_of, OBLIQUE),
+                                                100 * flow_alignment(m, axis_of, OBLIQUE, body_of)))
+        print("| %s | %s |" % (label, " | ".join(cells)))
+        sys.stdout.flush()
+    print()
+
+
+def aligned_by_stage(mesh, axis_of, R, body_of):
+    """Body edges (not on the caps) by the stage that made them: on a tile (the first #T faces),
+    else on a connector (the next #T - 1), else fill-up only; for each, (aligned share, count)."""
+    v, q, T = mesh.vertices @ R, mesh.quads, mesh.report["tiles"]
+    kind = np.full(len(q), 2)
+    kind[:T], kind[T:2 * T - 1] = 0, 1
+    e_all = np.sort(np.r_[q[:, [0, 1]], q[:, [1, 2]], q[:, [2, 3]], q[:, [3, 0]]], axis=1)
+    e, inv = np.unique(e_all, axis=0, return_inverse=True)
+    stage = np.full(len(e), 2)
+    np.minimum.at(stage, inv.ravel(), np.tile(kind, 4))
+    d = v[e[:, 1]] - v[e[:, 0]]
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    mid = 0.5 * (v[e[:, 0]] + v[e[:, 1]])
+    c = np.abs((d * axis_of(mid)).sum(axis=1))
+    ok = (c >= np.cos(np.radians(15))) | (c <= np.sin(np.radians(15)))
+    body = body_of(mid)
+    return [(float(ok[(stage == s) & body].mean()), int(((stage == s) & body).sum())) for s in range(3)]
+
+
+def stage_table():
+    print("### Flow alignment by stage (align=\"adaptive\", bent tube's body)\n")
+    print("| cloud | edges on a tile | on a connector, not a tile | fill-up only |")
+    print("|---|---|---|---|")
+    for n in (30000, 120000):
+        m = scanquad.quad_mesh(bent_tube(n) @ OBLIQUE.T, align="adaptive")
+        cells = ["%.1f%% of %d" % (100 * share, count) for share, count in
+                 aligned_by_stage(m, bent_tube_axis, OBLIQUE, bent_tube_body)]
+        print("| bent tube (%dk) | %s |" % (n // 1000, " | ".join(cells)))
+    print()
 
 
 def speed_table(sizes, repeats):
@@ -124,6 +179,7 @@ def main():
     if not args.skip_quality:
         invariance_table()
         flow_table()
+        stage_table()
     if args.sizes:
         speed_table(args.sizes, args.repeats)
     print("(%.0f s)" % (time.time() - t0))

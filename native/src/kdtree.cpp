@@ -9,6 +9,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <exception>
+#include <memory>
 #include <mutex>
 #include <system_error>
 #include <thread>
@@ -139,6 +140,7 @@ struct Builder {
     const KdTreeOptions& options;
     Progress* progress;
     Shared& shared;
+    const SampledNormals* normals = nullptr;  //!< adaptive with feature axes: the cloud's normals
     int align_depth = 0;                   //!< effective re-estimation depth (adaptive)
     std::vector<Eigen::Matrix3d> slots;    //!< frame slots, by heap number - 1 (adaptive)
 
@@ -219,7 +221,10 @@ struct Builder {
         const PrincipalAxes pa = robust_principal_axes(points.data() + node.begin, n);
         if (!pa.ok) return nullptr;
         const Eigen::Matrix3d& inherited = slots[size_t(node.frame)];
-        const Eigen::Matrix3d own = follow_principal_axes(pa, inherited, options.distinct_ratio);
+        const Eigen::Matrix3d own =
+            normals ? follow_feature_axes(pa, normals->tensor(points.data() + node.begin, n), inherited,
+                                          options.distinct_ratio, options.feature_ratio)
+                    : follow_principal_axes(pa, inherited, options.distinct_ratio);
         if (frame_angle(own, inherited) > options.realign_degrees * (M_PI / 180.0)) {
             const int32_t slot = int32_t(t.slot - 1);
             slots[size_t(slot)] = own;
@@ -347,7 +352,9 @@ KdTree build_kdtree(std::vector<Vec3f>& points, int64_t tiles, const KdTreeOptio
     tree.tile_nodes.resize(size_t(tiles));
     tree.leaves.resize(size_t(4 * tiles));
     Shared shared;
-    Builder builder{points, tree, options, progress, shared, 0, {}};
+    std::unique_ptr<SampledNormals> normals;
+    if (options.adaptive && options.feature_ratio > 0.0) normals = std::make_unique<SampledNormals>(points);
+    Builder builder{points, tree, options, progress, shared, normals.get(), 0, {}};
     if (options.adaptive) {
         builder.align_depth = std::min({options.align_depth, kMaxAlignDepth, tree_depth_above_tiles(tiles)});
         builder.slots.assign((size_t(1) << (builder.align_depth + 1)) - 1, Eigen::Matrix3d::Identity());

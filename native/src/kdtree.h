@@ -15,10 +15,16 @@
 // robust axes of its own samples and turns its inherited frame as little as possible onto the
 // well-determined ones (follow_principal_axes: the long axis of a tube segment, the normal of a
 // surface patch; directions whose variances differ by less than `distinct_ratio` are left to the
-// parent); it becomes an alignment node when that turns the frame by more than `realign_degrees`
+// parent). First, though, it looks at the normal tensor of its samples (SampledNormals, estimated
+// once on a subsample of the cloud): when the normals do not change along one direction (the
+// axis of a tube, even of a short ring-like piece of it whose covariance is nearly isotropic, or
+// the straight direction of a curved patch; `feature_ratio`), that direction is followed first
+// (follow_feature_axes), so frames follow a bent tube's centre line down to the tiles. The node
+// becomes an alignment node when that turns the frame by more than `realign_degrees`
 // (the documented threshold of "where the local shape differs": 5 degrees by default; the
 // flow-alignment benchmark on a bent tube is flat between 2 and 10 degrees, and best with
-// distinct_ratio 2 among 1.5, 2, 2.5 and 3).
+// distinct_ratio 2 among 1.5, 2, 2.5 and 3; with the feature axes it is flat, within 1%, for
+// feature_ratio between 2 and 10 and distinct_ratio between 1.5 and 3).
 // Otherwise, and always below align_depth and below the tile nodes, a node inherits its parent's
 // frame. The split itself is section 3.1's rule in the node's frame: the frame axis of largest
 // variance of the projections p . u, split at the quantile by nth_element on p . u; section 3.4's
@@ -59,6 +65,8 @@ struct KdTreeOptions {
     int align_depth = 8;          //!< nodes at depth <= align_depth (root: 0) may re-estimate axes
     double realign_degrees = 5.0;   //!< a node takes its own axes when they turn its frame by more
     double distinct_ratio = 2.0;    //!< variance ratio that makes a principal direction well-determined
+    double feature_ratio = 4.0;     //!< normal-tensor eigenvalue ratio that makes a feature axis
+                                    //!< (follow_feature_axes); 0: samples' covariance only
     int threads = 1;              //!< worker threads (the caller's included); 0: hardware concurrency
 };
 

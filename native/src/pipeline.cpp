@@ -117,8 +117,9 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     clock.begin("tiles");
     std::vector<Quad> tile_quads = build_tiles(tree, mesh.vertices);
     if (options.rectify_iterations > 0) {
-        const std::vector<Eigen::AlignedBox3d> bounds = tile_bounds(local.points, tree);
-        rectify_tiles(mesh.vertices, tile_quads, options.rectify_iterations, &bounds);
+        std::vector<Eigen::Matrix3d> frames;  // adaptive: each tile's own axes (empty: world axes)
+        const std::vector<Eigen::AlignedBox3d> bounds = tile_frame_bounds(local.points, tree, frames);
+        rectify_tiles(mesh.vertices, tile_quads, options.rectify_iterations, &bounds, &frames);
     }
     clock.end();
 

@@ -118,6 +118,118 @@ Eigen::Matrix3d follow_principal_axes(const PrincipalAxes& pa, const Eigen::Matr
     return frame.allFinite() ? frame : inherited;
 }
 
+namespace {
+
+// `frame` turned by the smallest rotation taking its column nearest to the line of `v` onto it
+// (sign kept); returns that column's index.
+int turn_onto(Eigen::Matrix3d& frame, Vec3 v) {
+    const int k = nearest_column(frame, v);
+    if (v.dot(frame.col(k)) < 0.0) v = -v;
+    frame = rotation_between(frame.col(k), v) * frame;
+    frame.col(k) = v;
+    return k;
+}
+
+// `frame` turned about its column k so that the nearer of the two others lands on the line of
+// `w` (made perpendicular to column k first). No-op when w is (nearly) parallel to column k.
+void turn_about(Eigen::Matrix3d& frame, int k, Vec3 w) {
+    const Vec3 v = frame.col(k);
+    w -= w.dot(v) * v;
+    if (!(w.norm() > 1e-9)) return;
+    w.normalize();
+    const int j0 = (k + 1) % 3, j1 = (k + 2) % 3;
+    const int j = std::abs(frame.col(j0).dot(w)) >= std::abs(frame.col(j1).dot(w)) ? j0 : j1;
+    if (w.dot(frame.col(j)) < 0.0) w = -w;
+    frame = rotation_between(frame.col(j), w) * frame;
+    frame.col(k) = v;
+    frame.col(j) = w;
+}
+
+Eigen::Matrix3d orthonormalised(Eigen::Matrix3d frame) {
+    const Vec3 c0 = frame.col(0).normalized();
+    const Vec3 c1 = (frame.col(1) - frame.col(1).dot(c0) * c0).normalized();
+    frame.col(0) = c0;
+    frame.col(1) = c1;
+    frame.col(2) = c0.cross(c1);
+    return frame;
+}
+
+}  // namespace
+
+Eigen::Matrix3d follow_feature_axes(const PrincipalAxes& pa, const Eigen::Matrix3d& normal_tensor,
+                                    const Eigen::Matrix3d& inherited, double distinct_ratio, double feature_ratio) {
+    if (!pa.ok || !normal_tensor.allFinite() || !(normal_tensor.trace() > 0.0))
+        return follow_principal_axes(pa, inherited, distinct_ratio);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(normal_tensor);
+    if (eig.info() != Eigen::Success) return follow_principal_axes(pa, inherited, distinct_ratio);
+    const Vec3 lam = eig.eigenvalues().cwiseMax(0.0);  // increasing
+    // Normals must turn by a few degrees across the node before its straight direction means
+    // anything (a flat patch's normals differ by noise only): 1e-3 is about 2 degrees rms.
+    if (!(lam[1] > 1e-3) || !(lam[1] >= feature_ratio * lam[0])) return follow_principal_axes(pa, inherited, distinct_ratio);
+    Eigen::Matrix3d frame = inherited;
+    const int k = turn_onto(frame, eig.eigenvectors().col(0));
+    const Vec3 a = frame.col(k);
+    // Across the feature axis: the samples' principal directions projected onto its normal plane.
+    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - a * a.transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> across(P * pa.covariance * P);
+    const Vec3 var = across.eigenvalues().cwiseMax(0.0);  // increasing; var[0] ~ 0 (along a)
+    if (across.info() == Eigen::Success && var[2] >= distinct_ratio * var[1])
+        turn_about(frame, k, across.eigenvectors().col(2));
+    else if (lam[2] >= distinct_ratio * lam[1])
+        turn_about(frame, k, eig.eigenvectors().col(2));
+    frame = orthonormalised(frame);
+    return frame.allFinite() ? frame : inherited;
+}
+
+SampledNormals::SampledNormals(const std::vector<Vec3f>& points, int64_t max_samples, int neighbors) {
+    const int64_t total = int64_t(points.size());
+    const int64_t stride = max_samples > 0 ? std::max<int64_t>(1, (total + max_samples - 1) / max_samples) : 1;
+    for (int64_t i = 0; i < total; i += stride) points_.push_back(points[size_t(i)]);
+    if (points_.size() < 3) return;
+    index_ = std::make_unique<NearestNeighbors>(points_);
+    normals_.assign(points_.size(), Vec3::Zero());
+    std::vector<uint32_t> idx;
+    std::vector<double> d2;
+    for (size_t i = 0; i < points_.size(); ++i) {
+        index_->knn(points_[i].cast<double>(), neighbors, idx, d2);
+        if (idx.size() < 3) continue;
+        Vec3 mean = Vec3::Zero();
+        for (uint32_t j : idx) mean += points_[j].cast<double>();
+        mean /= double(idx.size());
+        Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+        for (uint32_t j : idx) {
+            const Vec3 d = points_[j].cast<double>() - mean;
+            cov.noalias() += d * d.transpose();
+        }
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+        eig.computeDirect(cov);  // closed form: a few times faster than the iterative solver
+        const Vec3 ev = eig.eigenvalues();
+        if (!(ev[1] > 1e-12 * ev[2])) continue;  // collinear neighbours: no plane, no normal
+        const Vec3 n = eig.eigenvectors().col(0);
+        if (n.allFinite()) normals_[i] = n.normalized();
+    }
+}
+
+SampledNormals::~SampledNormals() = default;
+
+Eigen::Matrix3d SampledNormals::tensor(const Vec3f* samples, int64_t n, int64_t max_queries) const {
+    Eigen::Matrix3d t = Eigen::Matrix3d::Zero();
+    if (!index_ || n <= 0) return t;
+    const int64_t stride = max_queries > 0 ? std::max<int64_t>(1, (n + max_queries - 1) / max_queries) : 1;
+    std::vector<uint32_t> idx;
+    std::vector<double> d2;
+    double count = 0.0;
+    for (int64_t i = 0; i < n; i += stride) {
+        index_->knn(samples[i].cast<double>(), 1, idx, d2);
+        if (idx.empty()) continue;
+        const Vec3& nrm = normals_[idx[0]];
+        if (nrm.isZero()) continue;
+        t.noalias() += nrm * nrm.transpose();
+        count += 1.0;
+    }
+    return count > 0.0 ? Eigen::Matrix3d(t / count) : t;
+}
+
 double frame_angle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
     const double c = 0.5 * ((a.transpose() * b).trace() - 1.0);
     return std::acos(std::clamp(c, -1.0, 1.0));

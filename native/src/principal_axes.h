@@ -21,9 +21,11 @@
 // moment is too small to tell from rounding (a symmetric shape), to making the largest
 // component positive (deterministic, not equivariant: a symmetric shape has no preferred
 // sign); the third column is their cross product, so the frame is a rotation.
+#include "knn.h"
 #include "types.h"
 
 #include <Eigen/Core>
+#include <memory>
 
 namespace scanquad {
 
@@ -63,6 +65,42 @@ Eigen::Matrix3d covariance_of(const Vec3f* samples, int64_t n);
 //! order and signs, so the result is equivariant under rotations of samples and parent frame.
 Eigen::Matrix3d follow_principal_axes(const PrincipalAxes& axes, const Eigen::Matrix3d& inherited,
                                       double distinct_ratio = 2.0);
+
+//! Unit normals (unsigned) at a strided subsample of a cloud: the smallest principal direction
+//! of each subsample point's k nearest subsample points. They give a node its normal tensor,
+//! from which follow_feature_axes reads the direction along which the surface does not bend
+//! (a tube's axis), which the samples' own covariance cannot see on a short, ring-like segment.
+//! Deterministic; const queries may run on several threads. Keeps its own copy of the subsample.
+class SampledNormals {
+public:
+    //! Normals at every s-th point of #P `points` (s the smallest stride that keeps at most
+    //! `max_samples`), each from its `neighbors` nearest subsample points.
+    explicit SampledNormals(const std::vector<Vec3f>& points, int64_t max_samples = 16384, int neighbors = 16);
+    ~SampledNormals();
+    SampledNormals(const SampledNormals&) = delete;
+    SampledNormals& operator=(const SampledNormals&) = delete;
+
+    //! The normal tensor of #n samples: the mean of n n^T over the normals at the subsample
+    //! points nearest to (every s-th of, at most `max_queries` of) them. Trace 1, or zero when
+    //! there are no samples or no normals.
+    Eigen::Matrix3d tensor(const Vec3f* samples, int64_t n, int64_t max_queries = 256) const;
+
+private:
+    std::vector<Vec3f> points_;
+    std::vector<Vec3> normals_;
+    std::unique_ptr<NearestNeighbors> index_;
+};
+
+//! Like follow_principal_axes, but first turns the inherited frame onto the feature axis of
+//! `normal_tensor` (see SampledNormals) when it has one: its least eigenvector, the direction
+//! along which the normals do not change (a tube's axis, the straight direction of a curved
+//! patch), when the middle eigenvalue is at least `feature_ratio` times the least one. The frame
+//! then turns about that axis onto the samples' own principal direction across it when that one
+//! is well-determined (`distinct_ratio`), else onto the normal tensor's leading direction (the
+//! mean normal of a patch) when that is. Without a feature axis: follow_principal_axes.
+Eigen::Matrix3d follow_feature_axes(const PrincipalAxes& axes, const Eigen::Matrix3d& normal_tensor,
+                                    const Eigen::Matrix3d& inherited, double distinct_ratio = 2.0,
+                                    double feature_ratio = 4.0);
 
 //! Angle in radians of the rotation taking frame `a` to frame `b` (both rotations).
 double frame_angle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b);

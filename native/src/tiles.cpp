@@ -1,5 +1,7 @@
 #include "tiles.h"
 
+#include "exceptions.h"
+
 #include <Eigen/Geometry>
 
 namespace scanquad {
@@ -40,8 +42,26 @@ std::vector<Eigen::AlignedBox3d> tile_bounds(const std::vector<Vec3f>& points, c
     return boxes;
 }
 
+std::vector<Eigen::AlignedBox3d> tile_frame_bounds(const std::vector<Vec3f>& points, const KdTree& tree,
+                                                   std::vector<Eigen::Matrix3d>& frames) {
+    frames.clear();
+    if (tree.frames.empty()) return tile_bounds(points, tree);
+    std::vector<Eigen::AlignedBox3d> boxes(tree.tile_nodes.size());
+    frames.resize(boxes.size());
+    for (size_t t = 0; t < boxes.size(); ++t) {
+        frames[t] = frame_of(tree, tree.tile_nodes[t]);
+        const Eigen::Matrix3d Rt = frames[t].transpose();
+        const KdNode& node = tree.nodes[size_t(tree.tile_nodes[t])];
+        for (int64_t i = node.begin; i < node.end; ++i) boxes[t].extend(Vec3(Rt * points[size_t(i)].cast<double>()));
+    }
+    return boxes;
+}
+
 void rectify_tiles(std::vector<Vec3>& vertices, const std::vector<Quad>& tiles, int iterations,
-                   const std::vector<Eigen::AlignedBox3d>* bounds) {
+                   const std::vector<Eigen::AlignedBox3d>* bounds, const std::vector<Eigen::Matrix3d>* frames) {
+    const bool oriented = frames && !frames->empty();
+    if (oriented && frames->size() != tiles.size())
+        throw InvalidInput("rectify_tiles: frames must hold one rotation per tile, or none");
     for (int it = 0; it < iterations; ++it) {
         for (size_t t = 0; t < tiles.size(); ++t) {
             const Quad& q = tiles[t];
@@ -68,7 +88,13 @@ void rectify_tiles(std::vector<Vec3>& vertices, const std::vector<Quad>& tiles, 
             d = g + half * w_new;
             if (bounds && !(*bounds)[t].isEmpty()) {
                 const Eigen::AlignedBox3d& box = (*bounds)[t];
-                for (Vec3* p : {&a, &b, &c, &d}) *p = p->cwiseMax(box.min()).cwiseMin(box.max());
+                if (oriented) {
+                    const Eigen::Matrix3d& R = (*frames)[t];
+                    for (Vec3* p : {&a, &b, &c, &d})
+                        *p = R * Vec3(R.transpose() * *p).cwiseMax(box.min()).cwiseMin(box.max());
+                } else {
+                    for (Vec3* p : {&a, &b, &c, &d}) *p = p->cwiseMax(box.min()).cwiseMin(box.max());
+                }
             }
         }
     }

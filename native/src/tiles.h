@@ -20,10 +20,20 @@ std::vector<Quad> build_tiles(const KdTree& tree, const std::vector<Vec3>& verti
 //! their angle moves half-way to a right angle each round. Tiles are disjoint, so each vertex moves with its own tile only.
 //! With `bounds` (#T boxes), each corner stays inside its tile's box: squaring a tile of a part
 //! thinner than a tile (a needle, a finger) would otherwise inflate it.
+//! With `frames` too (#T rotations, not empty), box t is in the coordinates of frame t (a point p
+//! is inside when frames[t]^T p is), so a tile of an adaptive tree stays in its samples' box
+//! along its own axes instead of being pushed along the world axes.
 void rectify_tiles(std::vector<Vec3>& vertices, const std::vector<Quad>& tiles, int iterations,
-                   const std::vector<Eigen::AlignedBox3d>* bounds = nullptr);
+                   const std::vector<Eigen::AlignedBox3d>* bounds = nullptr,
+                   const std::vector<Eigen::Matrix3d>* frames = nullptr);
 
 //! #T boxes: the bounding box of each tile node's samples (tile t of tree.tile_nodes).
 std::vector<Eigen::AlignedBox3d> tile_bounds(const std::vector<Vec3f>& points, const KdTree& tree);
+
+//! tile_bounds in each tile node's own frame (align="adaptive"): box t bounds R^T p over the
+//! tile's samples p, R = frame_of(tree, tile node), and `frames` gets the #T rotations R. For a
+//! tree without frames (align="axis") the world boxes of tile_bounds, and `frames` is emptied.
+std::vector<Eigen::AlignedBox3d> tile_frame_bounds(const std::vector<Vec3f>& points, const KdTree& tree,
+                                                   std::vector<Eigen::Matrix3d>& frames);
 
 }  // namespace scanquad

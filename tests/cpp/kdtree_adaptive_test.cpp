@@ -201,6 +201,40 @@ TEST(KdTreeAdaptive, BentShapesGetAlignmentNodesBelowTheRoot) {
     EXPECT_EQ(build_kdtree(pts, 64, adaptive(1, 0)).frames.size(), 1u);
 }
 
+TEST(KdTreeAdaptive, FramesFollowTheCentreLineOfABentTube) {
+    // A half torus (bend radius 5 times the tube's): every tile node's frame should have an axis
+    // on the centre line's tangent at the tile. Measured: 100% of the tiles within 10 degrees
+    // with the feature axes (normal tensor), 79% with the samples' covariance alone.
+    std::vector<Vec3> p;
+    Rng rng(18);
+    while (p.size() < 30000) {
+        const double u = rng.uniform(0, M_PI), v = rng.uniform(0, 2 * M_PI);
+        if (rng.uniform(0, 4.8) >= 4 + 0.8 * std::cos(v)) continue;  // uniform by area
+        p.emplace_back((4 + 0.8 * std::cos(v)) * std::cos(u), (4 + 0.8 * std::cos(v)) * std::sin(u), 0.8 * std::sin(v));
+    }
+    auto share_following = [&](double feature_ratio) {
+        std::vector<Vec3f> pts = to_float(p);
+        KdTreeOptions o = adaptive();
+        o.feature_ratio = feature_ratio;
+        const KdTree t = build_kdtree(pts, 128, o);
+        int good = 0;
+        for (int32_t id : t.tile_nodes) {
+            const KdNode& n = t.nodes[size_t(id)];
+            Vec3 c = Vec3::Zero();
+            for (int64_t i = n.begin; i < n.end; ++i) c += pts[size_t(i)].cast<double>();
+            c /= double(n.end - n.begin);
+            const double u = std::atan2(c.y(), c.x());
+            const Vec3 tangent(-std::sin(u), std::cos(u), 0.0);
+            const Eigen::Matrix3d F = frame_of(t, id);
+            good += (F.transpose() * tangent).cwiseAbs().maxCoeff() >= std::cos(10.0 * M_PI / 180.0);
+        }
+        return double(good) / double(t.tile_nodes.size());
+    };
+    const double with_features = share_following(4.0);
+    EXPECT_GE(with_features, 0.95);
+    EXPECT_GE(with_features, share_following(0.0) + 0.1);
+}
+
 TEST(KdTreeThreads, ThreadCountDoesNotChangeTheTree) {
     for (const bool adapt : {false, true}) {
         for (int64_t tiles : {2, 3, 17, 64, 250}) {

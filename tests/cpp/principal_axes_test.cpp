@@ -208,3 +208,119 @@ TEST(FollowPrincipalAxes, FrameAngle) {
     EXPECT_NEAR(frame_angle(a, a), 0.0, 1e-6);
     EXPECT_NEAR(frame_angle(a, Eigen::AngleAxisd(0.25, Vec3(0, 0, 1)).toRotationMatrix() * a), 0.25, 1e-9);
 }
+
+namespace {
+
+// #n samples of a cylinder of `radius` about the z axis, z in [z0, z1].
+std::vector<Vec3> cylinder_piece(int64_t n, double radius, double z0, double z1, uint64_t seed = 21) {
+    Rng rng(seed);
+    std::vector<Vec3> p(static_cast<size_t>(n));
+    for (auto& q : p) {
+        const double t = rng.uniform(0, 2 * M_PI);
+        q = Vec3(radius * std::cos(t), radius * std::sin(t), rng.uniform(z0, z1));
+    }
+    return p;
+}
+
+}  // namespace
+
+TEST(SampledNormals, NormalTensorOfATubeHasItsAxisAsLeastDirection) {
+    // A short ring of a long tube: its covariance is nearly isotropic, but its normals never
+    // point along the tube.
+    const auto cloud = to_float(cylinder_piece(20000, 1.0, -5, 5));
+    const SampledNormals normals(cloud);
+    const auto ring = to_float(cylinder_piece(3000, 1.0, -1.15, 1.15, 22));
+    const Eigen::Matrix3d t = normals.tensor(ring.data(), int64_t(ring.size()));
+    EXPECT_NEAR(t.trace(), 1.0, 1e-9);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(t);
+    EXPECT_LT(eig.eigenvalues()[0], 0.01);
+    EXPECT_GT(eig.eigenvalues()[1], 0.4);
+    EXPECT_LT(degrees_between_lines(eig.eigenvectors().col(0), Vec3::UnitZ()), 2.0);
+    // No samples, or a cloud too small for normals: a zero tensor.
+    EXPECT_EQ(normals.tensor(ring.data(), 0), Eigen::Matrix3d::Zero());
+    const std::vector<Vec3f> two{Vec3f(0, 0, 0), Vec3f(1, 0, 0)};
+    EXPECT_EQ(SampledNormals(two).tensor(two.data(), 2), Eigen::Matrix3d::Zero());
+}
+
+TEST(FollowFeatureAxes, ARingOfATubeTurnsAnAxisOntoTheTube) {
+    // The inherited frame is 14 degrees off the tube (as in a bent tube, where a segment inherits
+    // the frame of its longer parent): the ring's own covariance cannot tell, its normals can.
+    const auto cloud = to_float(cylinder_piece(20000, 1.0, -5, 5));
+    const SampledNormals normals(cloud);
+    const auto ring = to_float(cylinder_piece(3000, 1.0, -1.15, 1.15, 22));
+    const PrincipalAxes pa = robust_principal_axes(ring.data(), int64_t(ring.size()));
+    ASSERT_TRUE(pa.ok);
+    const Eigen::Matrix3d inherited = Eigen::AngleAxisd(14.0 * M_PI / 180.0, Vec3::UnitX()).toRotationMatrix();
+    const Eigen::Matrix3d covariance_only = follow_principal_axes(pa, inherited);
+    EXPECT_GT(degrees_between_lines(covariance_only.col(2), Vec3::UnitZ()), 10.0);
+    const Eigen::Matrix3d frame =
+        follow_feature_axes(pa, normals.tensor(ring.data(), int64_t(ring.size())), inherited);
+    expect_rotation(frame);
+    EXPECT_LT(degrees_between_lines(frame.col(2), Vec3::UnitZ()), 2.0);
+    EXPECT_GT(frame.col(2).dot(inherited.col(2)), 0.0);  // the inherited column and sign kept
+    EXPECT_NEAR(frame_angle(frame, inherited) * 180.0 / M_PI, 14.0, 2.0);  // the smallest turn
+}
+
+TEST(FollowFeatureAxes, ACurvedPatchFollowsItsStraightDirectionAndItsNormal) {
+    // A 60-degree strip of a tube, square in extent (in-plane variances alike): one axis along
+    // the tube, one on the mean normal (x), whatever the inherited frame's in-plane turn.
+    std::vector<Vec3> patch;
+    Rng rng(23);
+    while (patch.size() < 2000) {
+        const double t = rng.uniform(-M_PI / 6, M_PI / 6);
+        patch.emplace_back(std::cos(t), std::sin(t), rng.uniform(-0.5, 0.5));
+    }
+    const auto cloud = to_float(cylinder_piece(20000, 1.0, -5, 5));
+    const SampledNormals normals(cloud);
+    const auto f = to_float(patch);
+    const PrincipalAxes pa = robust_principal_axes(f.data(), int64_t(f.size()));
+    const Eigen::Matrix3d inherited = Eigen::AngleAxisd(0.6, Vec3::UnitX()).toRotationMatrix();
+    const Eigen::Matrix3d frame = follow_feature_axes(pa, normals.tensor(f.data(), int64_t(f.size())), inherited);
+    expect_rotation(frame);
+    double along = 90, across = 90;
+    for (int k = 0; k < 3; ++k) {
+        along = std::min(along, degrees_between_lines(frame.col(k), Vec3::UnitZ()));
+        across = std::min(across, degrees_between_lines(frame.col(k), Vec3::UnitX()));
+    }
+    EXPECT_LT(along, 2.0);
+    EXPECT_LT(across, 2.0);
+}
+
+TEST(FollowFeatureAxes, WithoutAFeatureAxisItIsFollowPrincipalAxes) {
+    // A sphere's normals turn equally in every direction; a plane's not at all; an empty tensor
+    // says nothing: each gives follow_principal_axes.
+    const auto ball = to_float(sphere(20000));
+    const SampledNormals round(ball);
+    const auto cap = to_float(sphere(3000, 1.0, Vec3::Zero(), 31));
+    std::vector<Vec3f> near_pole;
+    for (const Vec3f& p : cap)
+        if (p.z() > 0.7f) near_pole.push_back(p);
+    const PrincipalAxes pc = robust_principal_axes(near_pole.data(), int64_t(near_pole.size()));
+    const Eigen::Matrix3d inherited = some_rotation(0.4);
+    EXPECT_EQ(follow_feature_axes(pc, round.tensor(near_pole.data(), int64_t(near_pole.size())), inherited),
+              follow_principal_axes(pc, inherited));
+    const auto flat = to_float(flat_square(3000));
+    const SampledNormals plane(flat);
+    const PrincipalAxes pf = robust_principal_axes(flat.data(), int64_t(flat.size()));
+    EXPECT_EQ(follow_feature_axes(pf, plane.tensor(flat.data(), int64_t(flat.size())), inherited),
+              follow_principal_axes(pf, inherited));
+    EXPECT_EQ(follow_feature_axes(pf, Eigen::Matrix3d::Zero(), inherited), follow_principal_axes(pf, inherited));
+}
+
+TEST(FollowFeatureAxes, IsEquivariantAndDeterministic) {
+    std::vector<Vec3> base = cylinder_piece(20000, 1.0, -5, 5);
+    for (auto& p : base)
+        if (p.x() > 0.5) p.x() *= 1.2;  // no symmetry
+    const Eigen::Matrix3d R = some_rotation(2.1, Vec3(3, -1, 2));
+    const Eigen::Matrix3d inherited = some_rotation(0.25, Vec3(1, 1, 0));
+    auto frame_for = [&](const std::vector<Vec3>& pts, const Eigen::Matrix3d& parent) {
+        const auto f = to_float(pts);
+        const SampledNormals normals(f);
+        const int64_t b = 4000, n = 3000;  // a piece of the strided cloud
+        const PrincipalAxes pa = robust_principal_axes(f.data() + b, n);
+        return follow_feature_axes(pa, normals.tensor(f.data() + b, n), parent);
+    };
+    const Eigen::Matrix3d fa = frame_for(base, inherited);
+    EXPECT_EQ(fa, frame_for(base, inherited));
+    EXPECT_LT((frame_for(rotated(base, R), R * inherited) - R * fa).norm(), 1e-3);
+}

@@ -2,6 +2,7 @@
 #include "tiles.h"
 
 #include "clouds.h"
+#include "exceptions.h"
 #include "leaf_fit.h"
 
 #include <gtest/gtest.h>
@@ -122,4 +123,81 @@ TEST(Tiles, RectificationLeavesDegenerateTilesAlone) {
     const auto sq0 = sq;
     rectify_tiles(sq, {{0, 1, 2, 3}}, 0);
     EXPECT_EQ(sq, sq0);
+}
+
+namespace {
+
+// Samples of a thin ellipsoid (40 : thin : thin / 2) turned obliquely: its tiles are oblique too.
+std::vector<Vec3f> oblique_needle(double thin, int64_t n = 8000) {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Vec3(2, -1, 1).normalized()).toRotationMatrix();
+    std::vector<Vec3> p = sphere(n, 1.0, Vec3::Zero(), 5);
+    for (Vec3& q : p) q = R * Vec3(40 * q.x(), thin * q.y(), 0.5 * thin * q.z());
+    return to_float(p);
+}
+
+double mean_distance_to_samples(const std::vector<Vec3>& v, const std::vector<Vec3f>& samples) {
+    double sum = 0.0;
+    for (const Vec3& x : v) {
+        double best = INFINITY;
+        for (const Vec3f& s : samples) best = std::min(best, (s.cast<double>() - x).squaredNorm());
+        sum += std::sqrt(best);
+    }
+    return sum / double(v.size());
+}
+
+}  // namespace
+
+TEST(Tiles, FrameBoundsAreTheWorldBoxesInAxisMode) {
+    std::vector<Vec3f> pts = to_float(ellipsoid(3000, Vec3(3, 2, 1)));
+    const KdTree tree = build_kdtree(pts, 32);
+    std::vector<Eigen::Matrix3d> frames(3, Eigen::Matrix3d::Identity());
+    const auto boxes = tile_frame_bounds(pts, tree, frames);
+    EXPECT_TRUE(frames.empty());
+    const auto world = tile_bounds(pts, tree);
+    ASSERT_EQ(boxes.size(), world.size());
+    for (size_t t = 0; t < boxes.size(); ++t) {
+        EXPECT_EQ(boxes[t].min(), world[t].min());
+        EXPECT_EQ(boxes[t].max(), world[t].max());
+    }
+    // So rectification is the same, to the bit, with or without the (empty) frames.
+    LeafFitStats stats;
+    std::vector<Vec3> a = fit_leaves(pts, tree, stats), b = a;
+    const std::vector<Quad> q = build_tiles(tree, a);
+    rectify_tiles(a, q, 3, &world);
+    rectify_tiles(b, q, 3, &boxes, &frames);
+    EXPECT_EQ(a, b);
+}
+
+TEST(Tiles, AdaptiveTilesStayInTheirSamplesBoxAlongTheirOwnAxes) {
+    // An oblique needle in adaptive mode: the world box of an oblique tile is far larger than the
+    // tile, so squaring it would pull its corners off the samples; its box in its own frame does
+    // not let it. Measured (16 tiles): mean vertex-to-sample distance 0.068 unrectified, 0.53 with
+    // world boxes, 0.12 with frame boxes.
+    std::vector<Vec3f> pts = oblique_needle(0.2);
+    const std::vector<Vec3f> samples = pts;
+    KdTreeOptions o;
+    o.adaptive = true;
+    const KdTree tree = build_kdtree(pts, 16, o);
+    std::vector<Eigen::Matrix3d> frames;
+    const auto boxes = tile_frame_bounds(pts, tree, frames);
+    ASSERT_EQ(frames.size(), tree.tile_nodes.size());
+    for (size_t t = 0; t < boxes.size(); ++t) {
+        EXPECT_EQ(frames[t], frame_of(tree, tree.tile_nodes[t]));
+        const KdNode& n = tree.nodes[size_t(tree.tile_nodes[t])];
+        for (int64_t i = n.begin; i < n.end; ++i)
+            EXPECT_LT(boxes[t].exteriorDistance(Vec3(frames[t].transpose() * pts[size_t(i)].cast<double>())), 1e-9);
+    }
+    LeafFitStats stats;
+    const std::vector<Vec3> fitted = fit_leaves(pts, tree, stats);
+    const std::vector<Quad> q = build_tiles(tree, fitted);
+    std::vector<Vec3> framed = fitted, world = fitted;
+    rectify_tiles(framed, q, 3, &boxes, &frames);
+    const auto world_boxes = tile_bounds(pts, tree);
+    rectify_tiles(world, q, 3, &world_boxes);
+    for (size_t t = 0; t < q.size(); ++t)
+        for (int32_t v : q[t]) EXPECT_LT(boxes[t].exteriorDistance(Vec3(frames[t].transpose() * framed[size_t(v)])), 1e-9);
+    EXPECT_LT(mean_distance_to_samples(framed, samples), 0.5 * mean_distance_to_samples(world, samples));
+    // Frames must match the tiles one to one.
+    std::vector<Eigen::Matrix3d> too_few(frames.begin(), frames.end() - 1);
+    EXPECT_THROW(rectify_tiles(framed, q, 1, &boxes, &too_few), InvalidInput);
 }

@@ -173,12 +173,40 @@ def test_flow_follows_a_bent_tube_at_an_oblique_angle():
     m = scanquad.quad_mesh(cloud, align="adaptive")
     adaptive = flow_alignment(m, bent_tube_axis, OBLIQUE)
     body = flow_alignment(m, bent_tube_axis, OBLIQUE, bent_tube_body)
-    # The goal is 80%; measured 73% of all edges here (76% on the tube's body, without the caps;
-    # 77% / 81% at 120k points): the caps and the seams between subtrees pull it down. See the
-    # "Adaptive alignment" section of docs/benchmarks.md.
-    assert adaptive >= 0.70, adaptive
-    assert body >= 0.72, body
-    assert adaptive >= axis + 0.3, (axis, adaptive)
+    # The goal is 80%; measured 83% of all edges here (88% on the tube's body, without the caps),
+    # 33% with align="axis". See the "Adaptive alignment" section of docs/benchmarks.md.
+    assert adaptive >= 0.80, adaptive
+    assert body >= 0.85, body
+    assert adaptive >= axis + 0.4, (axis, adaptive)
+
+
+@pytest.mark.parametrize("seed", [32, 5, 6])
+def test_flow_follows_a_small_bent_tube_whatever_the_sampling(seed):
+    """Frames follow the centre line (the normal tensor's feature axis) on other samplings too:
+    measured 85-87% of all edges and 91-93% on the body at 16k points (254 faces)."""
+    m = scanquad.quad_mesh(bent_tube(16000, seed=seed) @ OBLIQUE.T, align="adaptive")
+    assert flow_alignment(m, bent_tube_axis, OBLIQUE) >= 0.80
+    assert flow_alignment(m, bent_tube_axis, OBLIQUE, bent_tube_body) >= 0.86
+
+
+def test_bent_tube_is_orientation_invariant():
+    """The feature axes come from estimated normals: still the same mesh under rotation."""
+    cloud = bent_tube(16000)
+    diag = float(np.linalg.norm(cloud.max(axis=0) - cloud.min(axis=0)))
+    base = scanquad.quad_mesh(cloud, align="adaptive")
+    rng = np.random.default_rng(7)
+    for R in [rotation([0, 0, 1], np.pi / 4)] + [random_rotation(rng) for _ in range(2)]:
+        m = scanquad.quad_mesh(cloud @ R.T, align="adaptive")
+        assert len(m.quads) == len(base.quads)
+        assert coinciding_share(base, m, R, diag) >= 0.95
+
+
+@pytest.mark.parametrize("preset", ["raw", "quality"])
+def test_presets_in_adaptive_mode_keep_every_guarantee(preset):
+    options = dict(scanquad.PRESETS[preset], align="adaptive")
+    for cloud in (bent_tube(8000) @ OBLIQUE.T, capsule(8000) @ OBLIQUE.T):
+        m = scanquad.quad_mesh(cloud, **options)
+        assert_guarantees(m)
 
 
 def test_align_depth_zero_aligns_the_root_only():
