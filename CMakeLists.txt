@@ -58,6 +58,7 @@ add_library(scanquad_core STATIC
   native/src/interconnect.cpp
   native/src/fillup.cpp
   native/src/components.cpp
+  native/src/genus_estimate.cpp
   native/src/mesh_check.cpp
   native/src/pipeline.cpp
   native/src/smoothing.cpp

@@ -1,11 +1,13 @@
 #include "components.h"
 
 #include "exceptions.h"
+#include "genus_estimate.h"
 #include "input.h"
 #include "knn.h"
 #include "mesh_check.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -38,64 +40,178 @@ double median(std::vector<double> v) {
 
 }  // namespace
 
+namespace {
+
+// A cubic cell of `size` about p, packed into 64 bits (21 bits per axis; far-apart cells that
+// share a key only add links between pieces that are then a wrap-around apart, beyond any cloud
+// prepare_points makes, which lies in [-1, 1]).
+uint64_t cell_key(int64_t x, int64_t y, int64_t z) {
+    const uint64_t m = (uint64_t(1) << 21) - 1;
+    return (uint64_t(x) & m) | ((uint64_t(y) & m) << 21) | ((uint64_t(z) & m) << 42);
+}
+
+std::array<int64_t, 3> cell_of(const Vec3f& p, double size) {
+    return {int64_t(std::floor(double(p.x()) / size)), int64_t(std::floor(double(p.y()) / size)),
+            int64_t(std::floor(double(p.z()) / size))};
+}
+
+// Cells occupied by the points, in increasing key order, and the cell of each point.
+struct CellIndex {
+    std::vector<uint64_t> keys;               // sorted, unique
+    std::vector<std::array<int64_t, 3>> at;   // integer coordinates of each cell
+    std::vector<uint32_t> cell;               // cell of each point
+    int64_t find(uint64_t key) const {
+        const auto it = std::lower_bound(keys.begin(), keys.end(), key);
+        return it != keys.end() && *it == key ? int64_t(it - keys.begin()) : -1;
+    }
+};
+
+CellIndex index_cells(const std::vector<Vec3f>& points, double size) {
+    CellIndex out;
+    std::vector<std::pair<uint64_t, uint32_t>> order(points.size());
+    for (size_t i = 0; i < points.size(); ++i) {
+        const auto c = cell_of(points[i], size);
+        order[i] = {cell_key(c[0], c[1], c[2]), uint32_t(i)};
+    }
+    std::sort(order.begin(), order.end());
+    out.cell.resize(points.size());
+    for (const auto& [key, i] : order) {
+        if (out.keys.empty() || out.keys.back() != key) {
+            out.keys.push_back(key);
+            out.at.push_back(cell_of(points[i], size));
+        }
+        out.cell[i] = uint32_t(out.keys.size() - 1);
+    }
+    return out;
+}
+
+}  // namespace
+
 Components find_components(const std::vector<Vec3f>& points, const ComponentOptions& options, Progress* progress) {
     Components out;
     const size_t n = points.size();
     if (n < 2) throw InvalidInput("finding connected pieces needs at least 2 points");
-    const NearestNeighbors index(points);
     const int k = std::max(1, options.neighbors);
-    std::vector<uint32_t> idx;
-    std::vector<double> d2;
 
-    // The sampling density: the median distance to the k-th neighbour, over evenly strided samples.
+    // The sampling density: the median distance to the k-th neighbour, over evenly strided
+    // samples. Above spacing_probes samples it is measured in the strided subset alone and scaled
+    // by sqrt(stride): on a surface that distance grows with the square root of the thinning.
     const size_t stride = std::max<size_t>(1, n / size_t(std::max<int64_t>(1, options.spacing_probes)));
-    std::vector<double> probes;
-    for (size_t i = 0; i < n; i += stride) {
-        index.knn(points[i].cast<double>(), k + 1, idx, d2);  // the first is the sample itself
-        if (!d2.empty() && d2.back() > 0.0) probes.push_back(std::sqrt(d2.back()));
+    std::vector<Vec3f> subset;
+    subset.reserve(n / stride + 1);
+    for (size_t i = 0; i < n; i += stride) subset.push_back(points[i]);
+    {
+        const NearestNeighbors index(subset);
+        std::vector<uint32_t> idx;
+        std::vector<double> d2;
+        std::vector<double> probes;
+        probes.reserve(subset.size());
+        for (const Vec3f& p : subset) {
+            index.knn(p.cast<double>(), k + 1, idx, d2);  // the first is the sample itself
+            if (!d2.empty() && d2.back() > 0.0) probes.push_back(std::sqrt(d2.back()));
+        }
+        out.spacing = median(probes) / std::sqrt(double(stride));
     }
-    out.spacing = median(probes);
     if (!(out.spacing > 0.0)) out.spacing = 1e-6;  // almost every sample duplicated: link only equals
     out.link_radius = options.radius_factor * out.spacing;
-    const double r2 = out.link_radius * out.link_radius;
+    if (progress) progress->update(0.3);
 
-    UnionFind sets(n);
-    std::vector<double> local_area(n, 0.0);
-    const int links = std::max(k, options.links);
-    for (size_t i = 0; i < n; ++i) {
-        index.knn(points[i].cast<double>(), links + 1, idx, d2);
-        for (size_t m = 0; m < idx.size(); ++m)
-            if (d2[m] <= r2 && idx[m] != i) sets.unite(uint32_t(i), idx[m]);
-        const double s2 = d2.empty() ? 0.0 : std::min(d2[std::min(size_t(k), d2.size() - 1)], r2);
-        local_area[i] = M_PI * s2 / double(k);
-        if (progress && (i & 4095) == 0) progress->update(double(i) / double(n));
+    // The neighbourhood graph, on a grid: samples in one cell of half the link radius, or in
+    // 26-adjacent cells, are linked (each cell holds about a dozen samples of a surface sampled at
+    // the median spacing, so this links what the link radius links, at a grid's cost).
+    const double cell = 0.5 * out.link_radius;
+    const CellIndex cells = index_cells(points, cell);
+    const size_t nc = cells.keys.size();
+    UnionFind sets(nc);
+    for (size_t c = 0; c < nc; ++c) {
+        const auto& a = cells.at[c];
+        for (int64_t dz = 0; dz <= 1; ++dz)
+            for (int64_t dy = dz ? -1 : 0; dy <= 1; ++dy)
+                for (int64_t dx = (dz || dy) ? -1 : 1; dx <= 1; ++dx) {  // 13 offsets: each pair once
+                    const int64_t o = cells.find(cell_key(a[0] + dx, a[1] + dy, a[2] + dz));
+                    if (o >= 0) sets.unite(uint32_t(c), uint32_t(o));
+                }
+        if (progress && (c & 4095) == 0) progress->update(0.3 + 0.6 * double(c) / double(nc));
     }
 
-    // Pieces in the order of their first sample; the root of each set is its smallest index.
-    std::vector<int64_t> piece_of(n, -1);
+    // Pieces in the order of their first sample.
+    std::vector<int64_t> piece_of(nc, -1);
     std::vector<std::vector<int64_t>> all;
+    std::vector<std::vector<uint32_t>> all_cells;
     for (size_t i = 0; i < n; ++i) {
-        const uint32_t root = sets.find(uint32_t(i));
+        const uint32_t root = sets.find(cells.cell[i]);
         if (piece_of[root] < 0) {
             piece_of[root] = int64_t(all.size());
             all.emplace_back();
+            all_cells.emplace_back();
         }
         all[size_t(piece_of[root])].push_back(int64_t(i));
     }
+    for (size_t c = 0; c < nc; ++c) all_cells[size_t(piece_of[sets.find(uint32_t(c))])].push_back(uint32_t(c));
     size_t largest = 0;
     for (const auto& p : all) largest = std::max(largest, p.size());
     const double keep_from = std::max(double(options.min_points), options.min_fraction * double(largest));
-    for (auto& p : all) {
-        if (double(p.size()) < keep_from) {
+
+    std::vector<size_t> kept;
+    for (size_t p = 0; p < all.size(); ++p) {
+        if (double(all[p].size()) < keep_from) {
             ++out.dropped_pieces;
-            out.dropped_points += int64_t(p.size());
-            continue;
+            out.dropped_points += int64_t(all[p].size());
+        } else {
+            kept.push_back(p);
         }
-        double area = 0.0;
-        for (int64_t i : p) area += local_area[size_t(i)];
-        out.area.push_back(area);
-        out.pieces.push_back(std::move(p));
     }
+
+    // A kept piece much smaller than a neighbour (below fragment_fraction of its samples) and
+    // within about fragment_gap link radii of it is part of the same object seen through a gap in
+    // the scan (a foot beyond a shadowed ankle): it joins that neighbour. Neighbours: kept pieces
+    // in 26-adjacent cells of fragment_gap link radii.
+    UnionFind joined(kept.size());
+    if (kept.size() > 1 && options.fragment_gap > 0.0) {
+        const double coarse = options.fragment_gap * out.link_radius;
+        std::vector<std::pair<uint64_t, uint32_t>> occupied;  // (coarse cell, kept piece)
+        for (size_t q = 0; q < kept.size(); ++q)
+            for (uint32_t c : all_cells[kept[q]]) {
+                const auto& a = cells.at[c];
+                const Vec3f centre = Vec3f(float((double(a[0]) + 0.5) * cell), float((double(a[1]) + 0.5) * cell),
+                                           float((double(a[2]) + 0.5) * cell));
+                const auto b = cell_of(centre, coarse);
+                occupied.emplace_back(cell_key(b[0], b[1], b[2]), uint32_t(q));
+            }
+        std::sort(occupied.begin(), occupied.end());
+        occupied.erase(std::unique(occupied.begin(), occupied.end()), occupied.end());
+        for (const auto& [key, q] : occupied) {
+            const int64_t m = (int64_t(1) << 21) - 1;
+            const int64_t x = int64_t(key & uint64_t(m)), y = int64_t((key >> 21) & uint64_t(m)),
+                          z = int64_t((key >> 42) & uint64_t(m));
+            for (int64_t dx = -1; dx <= 1; ++dx)
+                for (int64_t dy = -1; dy <= 1; ++dy)
+                    for (int64_t dz = -1; dz <= 1; ++dz) {
+                        const uint64_t other = cell_key(x + dx, y + dy, z + dz);
+                        auto it = std::lower_bound(occupied.begin(), occupied.end(), std::make_pair(other, uint32_t(0)));
+                        for (; it != occupied.end() && it->first == other; ++it) {
+                            const size_t a = all[kept[q]].size(), b = all[kept[it->second]].size();
+                            if (it->second != q && double(std::min(a, b)) < options.fragment_fraction * double(std::max(a, b)))
+                                joined.unite(q, it->second);
+                        }
+                    }
+        }
+    }
+    std::vector<int64_t> group_of(kept.size(), -1);
+    for (size_t q = 0; q < kept.size(); ++q) {
+        const uint32_t root = joined.find(uint32_t(q));
+        if (group_of[root] < 0) {
+            group_of[root] = int64_t(out.pieces.size());
+            out.pieces.emplace_back();
+            out.area.push_back(0.0);
+        }
+        const size_t g = size_t(group_of[root]);
+        out.pieces[g].insert(out.pieces[g].end(), all[kept[q]].begin(), all[kept[q]].end());
+        // Surface: the occupied cells, each c^2 / 1.5 (a plane crosses 1.5 cells of a cubic grid
+        // per cell area, on average over all orientations).
+        out.area[g] += double(all_cells[kept[q]].size()) * cell * cell / 1.5;
+    }
+    for (auto& p : out.pieces) std::sort(p.begin(), p.end());
     return out;
 }
 
@@ -129,6 +245,7 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
     double total_area = 0.0;
     for (double a : found.area) total_area += a;
     Mesh out;
+    double estimate_seconds = 0.0;
     for (size_t k = 0; k < found.pieces.size(); ++k) {
         const std::vector<int64_t>& piece = found.pieces[k];
         std::vector<Vec3f> pts(piece.size());
@@ -142,6 +259,13 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
         if (options.target_faces > 0)
             inner.target_faces = std::max<int64_t>(
                 6, std::llround(double(options.target_faces) * found.area[k] / std::max(total_area, 1e-300)));
+        // No more handles than the data show: the fill-up may merge loops only up to the piece's
+        // estimated genus, and not at all when it cannot be estimated (a scan with holes).
+        const auto estimate_start = std::chrono::steady_clock::now();
+        const GenusEstimate estimate = estimate_genus(pts, found.spacing);
+        estimate_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - estimate_start).count();
+        // (No warning then: most real scans are open somewhere, and genus 0 is the paper's answer.)
+        inner.fill_max_merges = std::max<int64_t>(0, estimate.genus);
         Report r;
         Mesh m;
         try {
@@ -187,6 +311,7 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
     if (found.dropped_pieces)
         report.warnings.push_back("dropped " + std::to_string(found.dropped_points) + " points in " +
                                   std::to_string(found.dropped_pieces) + " pieces too small to mesh (outliers, debris)");
+    seconds.insert(seconds.begin() + 1, {"genus_estimate", estimate_seconds});
     const MeshCheck check = check_mesh(out);
     report.components = check.components;
     report.genus = check.genus >= 0 ? check.genus : -1;

@@ -7,10 +7,12 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <memory>
 #include <queue>
+#include <unordered_map>
 #include <unordered_set>
 
 namespace scanquad {
@@ -40,6 +42,55 @@ uint64_t edge_key(int32_t a, int32_t b) {
     return (uint64_t(hi) << 32) | lo;
 }
 
+// Ids at points in cubic cells, for radius queries while the mesh grows. Each id lives in one
+// cell at a time: inserting it again moves it, erasing drops it; the stale entries left behind are
+// dropped when their cell is next visited.
+class CellGrid {
+public:
+    explicit CellGrid(double cell = 1.0) : cell_(cell > 0.0 ? cell : 1.0) {}
+    void insert(const Vec3& p, int32_t id) {
+        const uint64_t k = key(coord(p)) + 1;  // 0: in no cell
+        if (size_t(id) >= where_.size()) where_.resize(size_t(id) + 1, 0);
+        if (where_[size_t(id)] == k) return;
+        where_[size_t(id)] = k;
+        cells_[k - 1].push_back(id);
+    }
+    void erase(int32_t id) {
+        if (size_t(id) < where_.size()) where_[size_t(id)] = 0;
+    }
+    //! The ids in cells within `radius` of p, each once, in a fixed order (cell by cell, then in
+    //! the order they entered their cell).
+    void near(const Vec3& p, double radius, std::vector<int32_t>& out) {
+        out.clear();
+        const auto lo = coord(p - Vec3::Constant(radius)), hi = coord(p + Vec3::Constant(radius));
+        for (int64_t x = lo[0]; x <= hi[0]; ++x)
+            for (int64_t y = lo[1]; y <= hi[1]; ++y)
+                for (int64_t z = lo[2]; z <= hi[2]; ++z) {
+                    const uint64_t k = key({x, y, z});
+                    const auto it = cells_.find(k);
+                    if (it == cells_.end()) continue;
+                    std::vector<int32_t>& ids = it->second;
+                    size_t kept = 0;
+                    for (int32_t id : ids)
+                        if (where_[size_t(id)] == k + 1) ids[kept++] = id;  // drops the stale entries
+                    ids.resize(kept);
+                    out.insert(out.end(), ids.begin(), ids.end());
+                }
+    }
+
+private:
+    std::array<int64_t, 3> coord(const Vec3& p) const {
+        return {int64_t(std::floor(p.x() / cell_)), int64_t(std::floor(p.y() / cell_)), int64_t(std::floor(p.z() / cell_))};
+    }
+    static uint64_t key(const std::array<int64_t, 3>& c) {
+        const uint64_t m = (uint64_t(1) << 21) - 1;
+        return (uint64_t(c[0]) & m) | ((uint64_t(c[1]) & m) << 21) | ((uint64_t(c[2]) & m) << 42);
+    }
+    double cell_;
+    std::unordered_map<uint64_t, std::vector<int32_t>> cells_;
+    std::vector<uint64_t> where_;  // cell key + 1 of each id, 0: none
+};
+
 // Open half-edges as doubly linked cycles, one cycle per loop.
 class Filler {
 public:
@@ -57,10 +108,12 @@ public:
                 next_.push_back(first + (k + 1) % n);
                 prev_.push_back(first + (k + n - 1) % n);
                 loop_.push_back(int32_t(loop_size_.size()));
+                colour_.push_back(uint8_t(k & 1));
                 ++on_boundary_[size_t(loop[size_t(k)].from)];
             }
             loop_size_.push_back(n);
             loop_start_.push_back(first);
+            if (n % 2 != 0) even_loops_ = false;
         }
         alive_.assign(from_.size(), 1);
         stamp_.assign(from_.size(), 0);
@@ -73,8 +126,27 @@ public:
         if (options.weight_data > 0.0 || options.bridges) {
             if (!options.samples || options.samples->empty())
                 throw InvalidInput("the fill-up's data term and bridges need the samples (FillUpOptions::samples)");
-            samples_ = std::make_unique<NearestNeighbors>(*options.samples);
+            // The samples' index holds at most samples_per_vertex samples per mesh vertex (an even
+            // stride): their spacing stays far below the leaf size the support tests compare with.
+            const size_t most = std::max<size_t>(1024, size_t(std::max(1, options.samples_per_vertex)) * mesh.vertices.size());
+            const size_t stride = std::max<size_t>(1, options.samples->size() / most);
+            if (stride > 1) {
+                for (size_t i = 0; i < options.samples->size(); i += stride) thinned_.push_back((*options.samples)[i]);
+                sample_points_ = &thinned_;
+            } else {
+                sample_points_ = options.samples;
+            }
+            samples_ = std::make_unique<NearestNeighbors>(*sample_points_);
             init_spacing();
+        }
+        // Bridges need the loops' two-colouring (every loop even), which splits keep exactly.
+        bridges_ = options.bridges && even_loops_;
+        if (bridges_) {
+            const double cell = options.bridge_max_gap * mean_edge_;
+            open_grid_ = CellGrid(cell);
+            face_grid_ = CellGrid(cell);
+            for (int32_t h = 0; h < int32_t(from_.size()); ++h) open_grid_.insert(mid(h), h);
+            for (size_t f = 0; f < mesh.quads.size(); ++f) face_grid_.insert(centre(mesh.quads[f]), int32_t(f));
         }
     }
 
@@ -124,6 +196,8 @@ private:
 
     int32_t to(int32_t h) const { return from_[size_t(next_[size_t(h)])]; }
     const Vec3& pos(int32_t v) const { return mesh_.vertices[size_t(v)]; }
+    Vec3 mid(int32_t h) const { return 0.5 * (pos(from_[size_t(h)]) + pos(to(h))); }
+    Vec3 centre(const Quad& q) const { return 0.25 * (pos(q[0]) + pos(q[1]) + pos(q[2]) + pos(q[3])); }
 
     // The quad closing the triple centred on open half-edge h, or a negative cost if not allowed.
     double evaluate(int32_t h, int level, bool* unsupported = nullptr) const {
@@ -187,18 +261,25 @@ private:
         const Vec3 n = (c - a).cross(d - b);
         const double len = n.norm();
         if (!(len > 0.0)) return 0.0;
-        samples_->knn(0.25 * (a + b + c + d), options_.normal_neighbors, knn_idx_, knn_d2_);
-        if (knn_idx_.size() < 3) return 1.0;
+        const Vec3 s = samples_normal(0.25 * (a + b + c + d));
+        return s.isZero() ? 1.0 : std::abs(s.dot(n / len));
+    }
+
+    // Least-squares normal of the normal_neighbors samples nearest to p; zero when too few.
+    Vec3 samples_normal(const Vec3& p) const {
+        samples_->knn(p, options_.normal_neighbors, knn_idx_, knn_d2_);
+        if (knn_idx_.size() < 3) return Vec3::Zero();
         Vec3 mean = Vec3::Zero();
-        for (uint32_t i : knn_idx_) mean += (*options_.samples)[i].cast<double>();
+        for (uint32_t i : knn_idx_) mean += (*sample_points_)[i].cast<double>();
         mean /= double(knn_idx_.size());
         Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
         for (uint32_t i : knn_idx_) {
-            const Vec3 q = (*options_.samples)[i].cast<double>() - mean;
+            const Vec3 q = (*sample_points_)[i].cast<double>() - mean;
             cov += q * q.transpose();
         }
-        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
-        return std::abs(eig.eigenvectors().col(0).dot(n / len));
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+        eig.computeDirect(cov);  // closed form: the 3 by 3 case needs no iterations
+        return eig.eigenvectors().col(0);
     }
 
     // The data term of the quad p0 p1 p2 p3 closed by the new edge p3-p0: how far beyond
@@ -235,11 +316,17 @@ private:
             bool unsupported = false;
             const double cost = evaluate(e.h, level, &unsupported);
             if (cost < 0.0) continue;  // an edge appeared since it was queued
-            if ((unsupported || cost > options_.bridge_trigger) && options_.bridges &&
+            if (bridges_ && options_.bridge_meet > 0.0 && merges_left() && meeting_bridge(e.h, level)) {
+                // The quad would run into another loop: the two were joined instead.
+                queue_.push(e);
+                continue;
+            }
+            if ((unsupported || cost > options_.bridge_trigger) && bridges_ &&
                 stats_.quads_added >= next_bridge_search_) {
                 // Out of well-formed, data-supported quads: a handle (or a second loop) may be missing.
                 // Merging two loops adds a handle: only where the data leave no supported quad.
-                if (add_best_bridge(level, unsupported)) {
+                const bool merge = (unsupported || options_.merge_on_cost) && merges_left();
+                if (add_best_bridge(level, merge)) {
                     queue_.push(e);  // still a candidate; re-checked when popped again
                     next_bridge_search_ = stats_.quads_added + 1;  // first the dead ends the bridge made
                     continue;
@@ -273,11 +360,16 @@ private:
         next_[size_t(l)] = after;
         prev_[size_t(after)] = l;
         alive_[size_t(h)] = alive_[size_t(r)] = 0;
+        if (bridges_) {
+            open_grid_.erase(h);
+            open_grid_.erase(r);
+        }
         --on_boundary_[size_t(p1)];
         --on_boundary_[size_t(p2)];
         loop_size_[size_t(loop_[size_t(l)])] -= 2;
         loop_start_[size_t(loop_[size_t(l)])] = l;
         open_ -= 2;
+        if (bridges_) open_grid_.insert(mid(l), l);
         return l;
     }
 
@@ -288,20 +380,28 @@ private:
         return edge_normal(pos(from_[size_t(h)]), pos(to(h)), 0.25 * (a + b + c + d), (c - a).cross(d - b));
     }
 
+    // True when h2 lies within three half-edges of h1 along their loop, either way.
+    bool within_three(int32_t h1, int32_t h2) const {
+        int32_t f = h1, b = h1;
+        for (int k = 0; k < 3; ++k) {
+            f = next_[size_t(f)];
+            b = prev_[size_t(b)];
+            if (f == h2 || b == h2) return true;
+        }
+        return false;
+    }
+
     // Cost of the bridge quad b a d c over open half-edges h1 = a->b and h2 = c->d, or a negative
     // value when it is not allowed: shape, facing, parity of the loops it leaves, data support.
-    double bridge_cost(int32_t h1, int32_t h2, const std::vector<int32_t>& position,
-                       const NearestNeighbors& face_centres) const {
+    double bridge_cost(int32_t h1, int32_t h2) const {
         const int32_t a = from_[size_t(h1)], b = to(h1), c = from_[size_t(h2)], d = to(h2);
         if (a == b || a == c || a == d || b == c || b == d || c == d) return -1.0;
         for (int32_t v : {a, b, c, d})
             if (on_boundary_[size_t(v)] != 1) return -1.0;  // no bridges at pinched vertices
-        const int32_t loop = loop_[size_t(h1)];
-        if (loop == loop_[size_t(h2)]) {
-            // Splits the loop into loops of gap and n - gap edges: both must be even and >= 4.
-            const int64_t n = loop_size_[size_t(loop)];
-            const int64_t gap = ((position[size_t(h2)] - position[size_t(h1)]) % n + n) % n;
-            if (gap % 2 != 0 || gap < 4 || n - gap < 4) return -1.0;
+        if (loop_[size_t(h1)] == loop_[size_t(h2)]) {
+            // Splits the loop into loops of gap and n - gap edges: both must be even (same colour)
+            // and >= 4.
+            if (colour_[size_t(h1)] != colour_[size_t(h2)] || within_three(h1, h2)) return -1.0;
         }
         if (edges_.count(edge_key(a, d)) || edges_.count(edge_key(c, b))) return -1.0;
         const Vec3 &pa = pos(a), &pb = pos(b), &pc = pos(c), &pd = pos(d);
@@ -315,56 +415,103 @@ private:
         const double l1 = e1.norm(), l2 = e2.norm();
         if (!(l1 > 0.0) || !(l2 > 0.0) || e1.dot(e2) > -0.5 * l1 * l2) return -1.0;  // must run opposite
         const double limit = options_.bridge_support_ratio * h;
-        if (sample_distance(0.25 * (pa + pb + pc + pd)) > limit || sample_distance(0.5 * (pa + pd)) > limit ||
+        const Vec3 mid_centre = 0.25 * (pa + pb + pc + pd);
+        if (sample_distance(mid_centre) > limit || sample_distance(0.5 * (pa + pd)) > limit ||
             sample_distance(0.5 * (pb + pc)) > limit)
             return -1.0;  // no samples between the edges: empty space
         if (sample_alignment(pb, pa, pd, pc) < options_.min_alignment) return -1.0;  // not along the samples
+        // The bridge continues the surface on both sides: its normal agrees with the faces of
+        // both bridged edges (a bridge between two sheets that face each other, across a crease
+        // or a narrow gap, stands crosswise to them).
+        const Vec3 nb = (pd - pb).cross(pc - pa).normalized();
+        if (face_normal(face_[size_t(h1)]).dot(nb) < options_.bridge_min_continuity ||
+            face_normal(face_[size_t(h2)]).dot(nb) < options_.bridge_min_continuity)
+            return -1.0;
         // The gap must be open: no face (a bridge next to this one, a strip of mesh) lies across it.
-        face_centres.radius(0.25 * (pa + pb + pc + pd), options_.bridge_clearance * h, knn_idx_, knn_d2_);
-        if (!knn_idx_.empty()) return -1.0;
+        const double clear = options_.bridge_clearance * h;
+        face_grid_.near(mid_centre, clear, near_faces_);
+        for (int32_t f : near_faces_)
+            if ((centre(mesh_.quads[size_t(f)]) - mid_centre).squaredNorm() <= clear * clear) return -1.0;
         return ((pa - pd).norm() + (pb - pc).norm()) / (l1 + l2) + fillup_objective(pb, pa, pd, pc, options_);
+    }
+
+    Vec3 face_normal(int32_t f) const {
+        const Quad& q = mesh_.quads[size_t(f)];
+        const Vec3 n = (pos(q[2]) - pos(q[0])).cross(pos(q[3]) - pos(q[1]));
+        const double len = n.norm();
+        return len > 0.0 ? Vec3(n / len) : Vec3::Zero();
+    }
+
+    // Open half-edges other than h whose midpoints lie within `radius` of p.
+    void open_near(const Vec3& p, double radius, int32_t h, std::vector<int32_t>& out) const {
+        open_grid_.near(p, radius, out);
+        size_t kept = 0;
+        for (int32_t g : out)
+            if (g != h && alive_[size_t(g)] && (mid(g) - p).squaredNorm() <= radius * radius) out[kept++] = g;
+        out.resize(kept);
+    }
+
+    // Considers the bridges of h1 with the open half-edges about it; keeps the best in best*.
+    void best_partner(int32_t h1, bool allow_merge, bool both_ways, double& best, int32_t& best1, int32_t& best2,
+                      bool only_merge = false) const {
+        const int32_t a = from_[size_t(h1)], b = to(h1);
+        const double radius = options_.bridge_max_gap * 1.5 * std::max(spacing_[size_t(a)], spacing_[size_t(b)]);
+        open_near(mid(h1), radius, h1, near_open_);
+        for (int32_t h2 : near_open_) {
+            if (!both_ways && h2 <= h1) continue;  // each pair once: the bridge is symmetric
+            if (!allow_merge && loop_[size_t(h1)] != loop_[size_t(h2)]) continue;
+            if (only_merge && loop_[size_t(h1)] == loop_[size_t(h2)]) continue;
+            const double cost = bridge_cost(h1, h2);
+            const int32_t lo = std::min(h1, h2), hi = std::max(h1, h2);
+            if (cost >= 0.0 && (cost < best || (cost == best && (lo < best1 || (lo == best1 && hi < best2))))) {
+                best = cost;
+                best1 = lo;
+                best2 = hi;
+            }
+        }
     }
 
     // Finds the best bridge over all open half-edges and adds it. Returns false if there is none.
     bool add_best_bridge(int level, bool allow_merge) {
-        std::vector<int32_t> open, position(from_.size(), -1);
+        if (open_ < 8) return false;
+        if (stats_.bridges_split + stats_.bridges_merged >= initial_open_) return false;  // a safety bound
+        double best = std::numeric_limits<double>::infinity();
+        int32_t best1 = -1, best2 = -1;
         for (size_t loop = 0; loop < loop_size_.size(); ++loop) {
             if (loop_size_[loop] <= 0) continue;
-            int32_t k = 0, h = loop_start_[loop];
+            int32_t h = loop_start_[loop];
             do {
-                position[size_t(h)] = k++;
-                open.push_back(h);
+                best_partner(h, allow_merge, false, best, best1, best2);
                 h = next_[size_t(h)];
             } while (h != loop_start_[loop]);
         }
-        if (open.size() < 8) return false;
-        std::vector<Vec3> mids(open.size());
-        for (size_t i = 0; i < open.size(); ++i) mids[i] = 0.5 * (pos(from_[size_t(open[i])]) + pos(to(open[i])));
-        const NearestNeighbors index(mids);
-        std::vector<Vec3> centres(mesh_.quads.size());
-        for (size_t f = 0; f < centres.size(); ++f) {
-            const Quad& q = mesh_.quads[f];
-            centres[f] = 0.25 * (pos(q[0]) + pos(q[1]) + pos(q[2]) + pos(q[3]));
-        }
-        const NearestNeighbors face_centres(centres);
+        if (best1 < 0) return false;
+        add_bridge(best1, best2, level);
+        return true;
+    }
+
+    bool merges_left() const { return options_.max_merges < 0 || stats_.bridges_merged < options_.max_merges; }
+
+    // The quad closing the triple about h would run into another loop (an open half-edge of it
+    // within bridge_meet local leaf sizes of its centre): adds the best bridge of the triple's
+    // edges with that loop instead, if there is one.
+    bool meeting_bridge(int32_t h, int level) {
+        if (stats_.bridges_split + stats_.bridges_merged >= initial_open_) return false;  // a safety bound
+        const int32_t l = prev_[size_t(h)], r = next_[size_t(h)];
+        const int32_t p0 = from_[size_t(l)], p1 = from_[size_t(h)], p2 = from_[size_t(r)], p3 = to(r);
+        const Vec3 c = 0.25 * (pos(p0) + pos(p1) + pos(p2) + pos(p3));
+        const double hs = local_size(p0, p1, p2, p3);
+        open_near(c, options_.bridge_meet * hs, h, near_open_);
+        bool meets = false;
+        for (int32_t g : near_open_)
+            if (loop_[size_t(g)] != loop_[size_t(h)]) {
+                meets = true;
+                break;
+            }
+        if (!meets) return false;
         double best = std::numeric_limits<double>::infinity();
         int32_t best1 = -1, best2 = -1;
-        std::vector<uint32_t> idx;
-        std::vector<double> d2;
-        for (size_t i = 0; i < open.size(); ++i) {
-            index.knn(mids[i], 16, idx, d2);
-            for (uint32_t j : idx) {
-                const int32_t h1 = open[i], h2 = open[j];
-                if (h2 <= h1) continue;  // each pair once: the bridge is symmetric
-                if (!allow_merge && loop_[size_t(h1)] != loop_[size_t(h2)]) continue;
-                const double cost = bridge_cost(h1, h2, position, face_centres);
-                if (cost >= 0.0 && (cost < best || (cost == best && (h1 < best1 || (h1 == best1 && h2 < best2))))) {
-                    best = cost;
-                    best1 = h1;
-                    best2 = h2;
-                }
-            }
-        }
+        for (int32_t x : {l, h, r}) best_partner(x, true, true, best, best1, best2, true);
         if (best1 < 0) return false;
         add_bridge(best1, best2, level);
         return true;
@@ -374,6 +521,13 @@ private:
     void add_bridge(int32_t h1, int32_t h2, int level) {
         const int32_t a = from_[size_t(h1)], b = to(h1), c = from_[size_t(h2)], d = to(h2);
         const int32_t n1 = next_[size_t(h1)], n2 = next_[size_t(h2)];
+        if (loop_[size_t(h1)] != loop_[size_t(h2)] && colour_[size_t(h1)] != colour_[size_t(h2)]) {
+            int32_t h = h2;  // a merge: recolour h2's loop so that the merged loop alternates
+            do {
+                colour_[size_t(h)] ^= 1;
+                h = next_[size_t(h)];
+            } while (h != h2);
+        }
         const int32_t face = add_quad({b, a, d, c});
         face_[size_t(h1)] = face_[size_t(h2)] = face;
         next_[size_t(h1)] = n2;
@@ -407,6 +561,8 @@ private:
             loop_size_[size_t(l2)] = 0;
             ++stats_.bridges_merged;
         }
+        open_grid_.insert(mid(h1), h1);
+        open_grid_.insert(mid(h2), h2);
         for (int32_t e : {h1, h2}) {
             if (!alive_[size_t(e)] || loop_size_[size_t(loop_[size_t(e)])] != 4) continue;
             close_loop(e);
@@ -421,6 +577,7 @@ private:
     int32_t add_quad(const Quad& q) {
         mesh_.quads.push_back(q);
         for (int k = 0; k < 4; ++k) edges_.insert(edge_key(q[size_t(k)], q[size_t((k + 1) % 4)]));
+        if (bridges_) face_grid_.insert(centre(q), int32_t(mesh_.quads.size() - 1));
         ++stats_.quads_added;
         return int32_t(mesh_.quads.size() - 1);
     }
@@ -434,6 +591,7 @@ private:
     void retire(const std::vector<int32_t>& hs) {
         for (int32_t h : hs) {
             alive_[size_t(h)] = 0;
+            if (bridges_) open_grid_.erase(h);
             --on_boundary_[size_t(from_[size_t(h)])];
         }
         loop_size_[size_t(loop_[size_t(hs[0])])] = 0;
@@ -500,6 +658,12 @@ private:
     std::vector<double> spacing_;                // local leaf size per vertex (idem)
     mutable std::vector<uint32_t> knn_idx_;
     mutable std::vector<double> knn_d2_;
+    mutable std::vector<int32_t> near_open_, near_faces_;  // scratch of the bridge searches
+    std::vector<uint8_t> colour_;           // alternating along each loop: a split needs an even gap
+    bool even_loops_ = true, bridges_ = false;
+    mutable CellGrid open_grid_, face_grid_;  // open half-edges' midpoints, faces' centres (bridges)
+    std::vector<Vec3f> thinned_;            // the samples' strided subset, when there are many
+    const std::vector<Vec3f>* sample_points_ = nullptr;  // what samples_ indexes
     int64_t next_bridge_search_ = 0;
     int64_t open_ = 0, initial_open_ = 1;
     FillUpStats stats_;
@@ -510,8 +674,38 @@ private:
 
 FillUpStats fill_up(Mesh& mesh, const std::vector<BoundaryLoop>& loops, const FillUpOptions& options,
                     Progress* progress) {
-    Filler filler(mesh, loops, options, progress);
-    return filler.run();
+    if (!options.bridges || options.max_merges <= 0) {
+        Filler filler(mesh, loops, options, progress);
+        return filler.run();
+    }
+    // Handles are expected (max_merges > 0: the data show that many): when the fill-up finds fewer,
+    // it runs again from the same start with merges sought more eagerly (at every bridge search,
+    // then where a quad would run into another loop, last with the shape filters loosened: a thin
+    // handle a few leaves around bends faster than they allow), and the run with the most
+    // handles is kept (the first on ties). The cap keeps the looser runs from adding false ones.
+    const Mesh start = mesh;
+    FillUpStats best_stats;
+    Mesh best_mesh;
+    for (int variant = 0; variant < 5; ++variant) {
+        FillUpOptions o = options;
+        o.merge_on_cost = options.merge_on_cost || variant == 1 || variant >= 3;
+        if (variant >= 2 && !(o.bridge_meet > 0.0)) o.bridge_meet = 1.0;
+        if (variant == 4) {
+            o.bridge_min_continuity = -1.0;
+            o.min_alignment = 0.3;
+            o.bridge_trigger = 0.3;
+        }
+        Mesh trial = start;
+        Filler filler(trial, loops, o, progress);
+        const FillUpStats stats = filler.run();
+        if (variant == 0 || stats.bridges_merged > best_stats.bridges_merged) {
+            best_stats = stats;
+            best_mesh = std::move(trial);
+        }
+        if (best_stats.bridges_merged >= options.max_merges) break;
+    }
+    mesh = std::move(best_mesh);
+    return best_stats;
 }
 
 }  // namespace scanquad

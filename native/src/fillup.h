@@ -9,7 +9,8 @@
 // - bridges (section 6.3, Figure 21, automated): when the best remaining quad spans empty space,
 //   two open edges on different stretches of the boundary (or on different loops) that face each
 //   other, are close and have samples between them are joined by one bridge quad. A bridge splits
-//   a loop in two or merges two loops; every merge adds one handle (genus + 1).
+//   a loop in two or merges two loops; every merge adds one handle (genus + 1). Merges can be
+//   capped (topology="auto" caps them with the data's own genus estimate, genus_estimate.h).
 #include "interconnect.h"
 #include "progress.h"
 #include "types.h"
@@ -37,11 +38,22 @@ struct FillUpOptions {
     double min_alignment = 0.5;   //!< |cos| between a quad's normal and its nearest samples' normal
     int normal_neighbors = 16;    //!< samples of the least-squares normal about a quad's centre
     bool bridges = false;         //!< join facing open edges by bridge quads (needs `samples`)
+    //! Bridges that merge two loops (handles), at most (-1: any). When positive and not reached,
+    //! the fill-up is run again with merges sought more eagerly; the run with most handles is kept.
+    int64_t max_merges = -1;
+    bool merge_on_cost = false;   //!< merges at every bridge search, not only when no supported quad is left
     double bridge_max_gap = 2.5;  //!< bridged edges' midpoints at most this many local leaf sizes apart
     double bridge_min_facing = 0.5;  //!< cosine: each edge's normal towards the other edge
     double bridge_trigger = 0.5;  //!< bridges are sought when the best quad costs more (or is unsupported)
     double bridge_clearance = 0.6;  //!< no face centre this many local leaf sizes from a bridge's centre
     double bridge_support_ratio = 0.5;  //!< a bridge's centre and new edges' midpoints this close to samples
+    //! The cosine between a bridge's normal and the normals of both bridged edges' faces
+    //! must be at least this: a bridge continues the surface (not across a crease or a gap).
+    double bridge_min_continuity = 0.3;
+    //! A triple's quad whose centre comes this many local leaf sizes close to another loop is
+    //! replaced by a bridge of its edges with that loop (a merge), when one is allowed (0: off).
+    double bridge_meet = 0.0;
+    int samples_per_vertex = 16;  //!< the support tests index at most this many samples per mesh vertex
 };
 
 //! Equation 6 for the quad p0 p1 p2 p3 closed by the new edge p3-p0: 4 * | |eN| / perimeter - 1/4 |.

@@ -138,6 +138,7 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     fo.weight_size = options.fill_weight_size;
     fo.weight_data = options.fill_weight_data;
     fo.bridges = options.fill_bridges;
+    fo.max_merges = options.fill_max_merges;
     if (fo.weight_data > 0.0 || fo.bridges) fo.samples = &local.points;
     const FillUpStats fill = fill_up(mesh, {joined.loop}, fo, &progress);
     report.fillup_relaxed = fill.relaxed;

@@ -28,6 +28,7 @@ struct Options {
     bool topology_auto = false;    //!< topology="auto": data-driven genus and components (issue 8)
     double fill_weight_data = 0.0; //!< weight of the fill-up's data term (0: the paper's objective)
     bool fill_bridges = false;     //!< bridge quads (handles) in the fill-up; set per piece by "auto"
+    int64_t fill_max_merges = -1;  //!< handles the fill-up may add at most (-1: any); set per piece by "auto"
 };
 
 struct Report {

@@ -67,6 +67,67 @@ TEST(Bridges, GenusIsTheNumberOfMerges) {
     }
 }
 
+TEST(Bridges, MergesStopAtTheCap) {
+    const auto p = torus_cloud(20000);
+    Options o;
+    o.fill_bridges = true;
+    o.fill_weight_data = 1.0;
+    o.target_faces = 2000;
+    o.fill_max_merges = 0;
+    Report r;
+    const MeshCheck c = check_mesh(quad_mesh(test::view_of(p), o, nullptr, r));
+    expect_closed(c);
+    EXPECT_EQ(c.genus, 0);
+    EXPECT_EQ(r.bridges_merged, 0);
+    o.fill_max_merges = 1;
+    Report r1;
+    const MeshCheck c1 = check_mesh(quad_mesh(test::view_of(p), o, nullptr, r1));
+    expect_closed(c1);
+    EXPECT_EQ(c1.genus, 1);
+    EXPECT_EQ(r1.bridges_merged, 1);
+}
+
+TEST(Bridges, AutoFindsTheTorusHandleAndNoneOnTheSphere) {
+    for (int64_t faces : {500, 1500}) {
+        Options o;
+        o.topology_auto = true;
+        o.fill_weight_data = 1.0;
+        o.target_faces = faces;
+        Report rt, rs;
+        const MeshCheck t = check_mesh(quad_mesh(test::view_of(torus_cloud(20000)), o, nullptr, rt));
+        expect_closed(t);
+        EXPECT_EQ(t.genus, 1) << faces;
+        const MeshCheck s = check_mesh(quad_mesh(test::view_of(test::sphere(20000)), o, nullptr, rs));
+        expect_closed(s);
+        EXPECT_EQ(s.genus, 0) << faces;
+        EXPECT_EQ(rs.bridges_merged, 0) << faces;
+    }
+}
+
+TEST(Bridges, AutoGivesNoHandleWhenTheGenusIsUnknown) {
+    // A torus scanned from above only: its samples do not close up, so no handle is trusted.
+    std::vector<Vec3> p;
+    for (const Vec3& q : torus_cloud(20000))
+        if (q.z() > -0.2) p.push_back(q);
+    Options o;
+    o.topology_auto = true;
+    o.fill_weight_data = 1.0;
+    o.target_faces = 1000;
+    Report r;
+    const MeshCheck c = check_mesh(quad_mesh(test::view_of(p), o, nullptr, r));
+    expect_closed(c);
+    EXPECT_EQ(c.genus, 0);
+    EXPECT_EQ(r.bridges_merged, 0);
+    // Without the cap the genus still follows the merges.
+    Options any = o;
+    any.topology_auto = false;
+    any.fill_bridges = true;
+    Report ra;
+    const MeshCheck ca = check_mesh(quad_mesh(test::view_of(p), any, nullptr, ra));
+    expect_closed(ca);
+    EXPECT_EQ(ca.genus, ra.bridges_merged);
+}
+
 TEST(Bridges, DataTermAloneKeepsGenusZero) {
     Report r;
     const MeshCheck c = mesh_with(torus_cloud(12000), false, 1.0, 1000, r);

@@ -45,6 +45,34 @@ TEST(Components, OutliersAreDroppedAndCounted) {
     EXPECT_EQ(int64_t(c.pieces[0].size()) + c.dropped_points, int64_t(p.size()));
 }
 
+// A sphere of 12000 samples with a hole about its north pole and, in the hole, a small cap
+// (z > 0.97, about 180 samples) a gap of about 0.4 away: farther than the link radius (about 0.2).
+std::vector<Vec3> sphere_with_fragment() {
+    std::vector<Vec3> p;
+    for (const Vec3& q : test::sphere(12000))
+        if (q.z() < 0.8 || q.z() > 0.97) p.push_back(q);
+    return p;
+}
+
+TEST(Components, FragmentsJoinTheLargerPieceNearThem) {
+    const auto p = test::to_float(sphere_with_fragment());
+    ComponentOptions apart;
+    apart.fragment_gap = 0.0;
+    const Components split = find_components(p, apart);
+    ASSERT_EQ(split.pieces.size(), 2u);  // two pieces when fragments stay apart
+    EXPECT_GT(split.pieces[1].size(), 64u);
+    const Components c = find_components(p);
+    ASSERT_EQ(c.pieces.size(), 1u);
+    EXPECT_EQ(c.pieces[0].size(), p.size());
+    EXPECT_NEAR(c.area[0], split.area[0] + split.area[1], 1e-9);
+}
+
+TEST(Components, ComparablePiecesStaySeparateEvenWhenClose) {
+    // Two equal spheres 0.5 apart: not fragments of each other.
+    const auto p = concat(test::sphere(6000, 1.0, Vec3(-1.25, 0, 0), 1), test::sphere(6000, 1.0, Vec3(1.25, 0, 0), 2));
+    EXPECT_EQ(find_components(test::to_float(p)).pieces.size(), 2u);
+}
+
 TEST(Components, Deterministic) {
     const auto p = test::to_float(concat(test::sphere(2000, 1.0, Vec3(-3, 0, 0)), test::cube_surface(2000)));
     const Components a = find_components(p), b = find_components(p);

@@ -123,6 +123,72 @@ def test_bunny_auto():
     assert c["components"] == 1
 
 
+def _bunny():
+    path = os.path.join(os.path.dirname(__file__), "..", "data", "bunny.ply")
+    data = open(path, "rb").read()
+    start = data.index(b"end_header\n") + len(b"end_header\n")
+    return np.frombuffer(data[start:], dtype="<f4").reshape(-1, 3)
+
+
+@pytest.mark.parametrize("faces", [500, 2000, 3000])
+def test_auto_bunny_gets_no_false_handle(faces):
+    # The bundled scan is genus 0; a handle between its ear and head was found at 3000 faces before
+    # the handles were capped by the data's own genus estimate.
+    c = _guarantees(scanquad.quad_mesh(_bunny(), target_faces=faces, topology="auto"))
+    assert c["genus"] == 0 and c["components"] == 1
+
+
+@pytest.mark.parametrize("name", ["torus", "double_torus", "mug"])
+@pytest.mark.parametrize("seed", [100, 101])
+def test_auto_finds_the_handles_on_other_seeds(name, seed):
+    fn, n, faces = SMALL[name]
+    if name == "mug":  # its thin handle needs denser samples and finer faces (docs/benchmarks.md)
+        n, faces = 30000, 2000
+    points, genus, components = fn(n=n, seed=seed)
+    c = _guarantees(scanquad.quad_mesh(points, target_faces=faces, topology="auto"))
+    assert (c["genus"], c["components"]) == (genus, components)
+
+
+@pytest.mark.parametrize("name", ["sphere", "two_spheres"])
+@pytest.mark.parametrize("faces", [500, 3000])
+def test_auto_genus_zero_clouds_get_no_handle(name, faces):
+    fn = SMALL[name][0]
+    points, genus, components = fn(n=20000, seed=7)
+    m = scanquad.quad_mesh(points, target_faces=faces, topology="auto")
+    c = _guarantees(m)
+    assert (c["genus"], c["components"]) == (genus, components)
+    assert m.report["bridges"]["merged"] == 0
+
+
+def test_auto_gives_no_handle_when_the_samples_do_not_close_up():
+    points, _, _ = tc.torus(n=12000)
+    m = scanquad.quad_mesh(points[points[:, 2] > -0.2], target_faces=1000, topology="auto")
+    assert _guarantees(m)["genus"] == 0 and m.report["bridges"]["merged"] == 0
+    assert "genus_estimate" in m.report["seconds"]
+
+
+def test_auto_joins_a_fragment_seen_through_a_gap():
+    # A sphere with a hole at its pole and a small cap inside the hole, farther than the link
+    # radius from the rest: one object seen through a gap, so one component.
+    p, _, _ = tc.sphere(n=12000)
+    p = p[(p[:, 2] < 0.8) | (p[:, 2] > 0.97)]
+    c = _guarantees(scanquad.quad_mesh(p, target_faces=600, topology="auto"))
+    assert c["components"] == 1 and c["genus"] == 0
+
+
+CGAL_DATA = "/usr/share/doc/libcgal-dev/data.tar.gz"
+
+
+@pytest.mark.skipif(not os.path.exists(CGAL_DATA), reason="libcgal-demo is not installed")
+@pytest.mark.parametrize("name", ["kitten", "hippo", "armadillo"])
+def test_auto_real_scans_are_one_genus_zero_piece(name):
+    import bench_quality
+    points = bench_quality.load_clouds([name], None)[name]
+    for faces in (500, 1000):
+        c = _guarantees(scanquad.quad_mesh(points, target_faces=faces, topology="auto"))
+        assert c["genus"] == 0 and c["components"] == 1, (name, faces, c)
+
+
 def test_all_debris_is_meshed_as_one_piece():
     rng = np.random.default_rng(0)
     m = scanquad.quad_mesh(rng.uniform(-1, 1, size=(60, 3)), topology="auto")
@@ -139,6 +205,7 @@ def test_bad_options_raise(bad):
 
 
 def test_presets_keep_genus_zero_until_handles_are_reliable():
-    # "auto" still finds a false handle on the bundled bunny at 3000 faces: no preset uses it yet.
+    # "auto" gets no false handle on the sweep of docs/benchmarks.md, but the in-Blender tests of the
+    # default operator still expect its genus-0, one-piece result: no preset uses it yet.
     assert scanquad.PRESETS["quality"]["topology"] == "sphere"
     assert scanquad.PRESETS["raw"]["topology"] == "sphere"
