@@ -62,6 +62,7 @@ add_library(scanquad_core STATIC
   native/src/mesh_check.cpp
   native/src/pipeline.cpp
   native/src/smoothing.cpp
+  native/src/orientation.cpp
   native/src/singularity.cpp
   native/src/subdivision.cpp
   native/src/point_io.cpp)

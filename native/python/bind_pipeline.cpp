@@ -92,12 +92,14 @@ py::dict report_of(const Report& r) {
     d["fallbacks"] = fallbacks;
     py::dict optimisation;
     optimisation["singularity_rotations"] = r.singularity_rotations;
+    optimisation["singularity_vertex_rotations"] = r.singularity_vertex_rotations;
     optimisation["singularity_collapses"] = r.singularity_collapses;
     optimisation["singularity_doublets"] = r.singularity_doublets;
     optimisation["smoothing_reverted"] = r.smoothing_reverted;
     optimisation["subdivision_reverted"] = r.subdivision_reverted;
     d["optimisation"] = optimisation;
     d["flipped_outward"] = r.flipped_outward;
+    d["tiles_reversed"] = r.tiles_reversed;
     d["genus"] = r.genus;
     d["components"] = r.components;
     d["pieces_dropped"] = r.pieces_dropped;

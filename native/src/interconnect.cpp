@@ -177,12 +177,13 @@ private:
                 // Keep b's orientation: new edges a-d and c-b; flip b: new edges a-c and d-b.
                 const double keep = (pa - pd).norm() + (pc - pb).norm();
                 const double flip = (pa - pc).norm() + (pd - pb).norm();
-                const double cost = std::min(keep, flip);
+                const bool do_flip = !options_.keep_orientation && flip < keep;
+                const double cost = do_flip ? flip : keep;
                 if (cost < best_cost) {
                     best_cost = cost;
                     best_i = c.i;
                     best_j = c.j;
-                    best_flip = flip < keep;
+                    best_flip = do_flip;
                 }
             }
             if (best_i >= 0 && level > 0) ++relaxed_;

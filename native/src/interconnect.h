@@ -13,6 +13,8 @@ struct InterconnectOptions {
     double lambda = 4.0;   //!< pairs farther apart than lambda * m are filtered (m: mean tile edge)
     int neighbors = 8;     //!< for each open edge, the nearest edges of the other set considered
     int max_pairs = 64;    //!< of the filtered pairs, the nearest by midpoint distance evaluated
+    bool keep_orientation = false;  //!< the tiles come consistently oriented (orient_tiles): join
+                                    //!< children as they are, never flip one
 };
 
 //! One open (boundary) half-edge of a loop: from `from` to the next entry's `from`, belonging to

@@ -8,6 +8,7 @@
 #include "kdtree.h"
 #include "leaf_fit.h"
 #include "mesh_check.h"
+#include "orientation.h"
 #include "singularity.h"
 #include "smoothing.h"
 #include "subdivision.h"
@@ -123,9 +124,17 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     }
     clock.end();
 
+    // Tiles oriented first (orientation.h); the paper's per-join flip then has nothing to decide.
+    clock.begin("orient_tiles");
+    OrientationOptions orientation;
+    orientation.threads = options.threads;
+    report.tiles_reversed = orient_tiles(local.points, tree, mesh.vertices, tile_quads, orientation);
+    clock.end();
+
     clock.begin("interconnect");
     InterconnectOptions ic;
     ic.lambda = options.interconnect_lambda;
+    ic.keep_orientation = true;
     InterconnectResult joined = interconnect(tree, mesh.vertices, std::move(tile_quads), ic, &progress);
     report.interconnect_relaxed = joined.relaxed;
     mesh.quads = std::move(joined.quads);

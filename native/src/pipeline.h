@@ -44,7 +44,8 @@ struct Report {
     int64_t pieces_dropped = 0, debris_points = 0;  //!< topology="auto": pieces too small to mesh
     int64_t bridges_split = 0, bridges_merged = 0;  //!< fill-up bridges (each merge adds a handle)
     int64_t fillup_unsupported = 0;     //!< fill-up quads far from every sample (data term on)
-    int64_t singularity_rotations = 0, singularity_collapses = 0, singularity_doublets = 0;
+    int64_t singularity_rotations = 0, singularity_vertex_rotations = 0, singularity_collapses = 0, singularity_doublets = 0;
+    int64_t tiles_reversed = 0;  //!< tiles turned by the orientation before interconnection
     int64_t smoothing_reverted = 0;     //!< smoothing moves undone to keep faces from folding
     int64_t subdivision_reverted = 0;   //!< projections of refined vertices undone (folds)
     std::vector<std::pair<std::string, double>> seconds;  //!< per stage, in order, then "total"

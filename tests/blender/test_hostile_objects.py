@@ -24,7 +24,7 @@ from conftest import assert_closed_quads, make_cloud, mesh_arrays, select, spher
 from scanquad import operators
 
 OPERATOR = operators.OBJECT_OT_scanquad_mesh
-PIPELINE_STAGES = ("input", "kdtree", "leaf_fit", "tiles", "interconnect", "fillup", "orient")
+PIPELINE_STAGES = ("input", "kdtree", "leaf_fit", "tiles", "orient_tiles", "interconnect", "fillup", "orient")
 
 
 def _unit_sphere(count, seed=1):

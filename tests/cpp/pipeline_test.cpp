@@ -164,7 +164,7 @@ TEST(Pipeline, ReportsStagesAndProgress) {
         return true;
     }, r);
     expect_guarantees(m);
-    const std::set<std::string> known = {"input", "kdtree", "leaf_fit", "tiles", "interconnect", "fillup", "orient"};
+    const std::set<std::string> known = {"input", "kdtree", "leaf_fit", "tiles", "orient_tiles", "interconnect", "fillup", "orient"};
     std::set<std::string> reached;
     for (size_t i = 0; i < calls.size(); ++i) {
         EXPECT_TRUE(known.count(calls[i].first)) << calls[i].first;
@@ -187,7 +187,7 @@ TEST(Pipeline, ReportsStagesAndProgress) {
 
 TEST(Pipeline, CancelThrowsInEveryStage) {
     const auto cloud = sphere(5000);
-    for (const std::string stop_at : {"input", "kdtree", "leaf_fit", "tiles", "interconnect", "fillup", "orient"}) {
+    for (const std::string stop_at : {"input", "kdtree", "leaf_fit", "tiles", "orient_tiles", "interconnect", "fillup", "orient"}) {
         Report r;
         EXPECT_THROW(quad_mesh(view_of(cloud), Options{}, [&](const char* stage, double) { return stop_at != stage; }, r),
                      Cancelled)

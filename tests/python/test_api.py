@@ -9,7 +9,7 @@ from sq_helpers import assert_guarantees, ellipsoid, sphere  # noqa: F401  (sys.
 
 import scanquad
 
-STAGES = {"input", "kdtree", "leaf_fit", "tiles", "interconnect", "fillup", "orient"}
+STAGES = {"input", "kdtree", "leaf_fit", "tiles", "orient_tiles", "interconnect", "fillup", "orient"}
 
 
 @pytest.fixture(scope="module")

@@ -206,7 +206,7 @@ def stage_names():
 
 def test_stage_names_include_the_pipeline_stages():
     names = stage_names()
-    for stage in ("input", "kdtree", "leaf_fit", "tiles", "interconnect", "fillup", "orient"):
+    for stage in ("input", "kdtree", "leaf_fit", "tiles", "orient_tiles", "interconnect", "fillup", "orient"):
         assert stage in names, names
 
 
