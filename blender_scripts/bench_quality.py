@@ -2,8 +2,10 @@
 
 For the bundled bunny scan and real clouds from Debian's libcgal-demo package (kitten, hippo,
 armadillo; extracted at run time, never committed), and for raw output, each optimisation option
-alone and the "quality" preset, it prints: faces, share of valence-4 vertices, share of quads with
-a reflex or near-degenerate corner (signed corner sine below sin 10 degrees; reflex: <= 0), mean
+alone and the "detail" and "quality" presets, it prints: faces, share of valence-4 vertices, share of quads with
+a reflex or near-degenerate corner (signed corner sine below sin 10 degrees; reflex: <= 0), the
+share of quads facing inward against the true surface (bunny and armadillo, whose CGAL meshes give
+true normals), mean
 and max distance from the samples to the surface (in thousandths of the cloud's bounding-box
 diagonal), and seconds (the run's total, and what the option adds to the raw run).
 
@@ -113,6 +115,59 @@ def _data_tar_from_deb(path: str) -> tarfile.TarFile | None:
     return None
 
 
+# Closed triangle meshes whose vertices are the clouds: their normals tell which quads face inward.
+TRUTH_FILES = {"bunny": "data/meshes/bunny00.off", "armadillo": "data/meshes/armadillo.off"}
+
+
+def read_off_mesh(data: bytes):
+    words = data.decode().split()
+    nv, nf = int(words[1]), int(words[2])
+    v = np.array(words[4:4 + 3 * nv], dtype=np.float64).reshape(nv, 3)
+    tris, i = [], 4 + 3 * nv
+    for _ in range(nf):
+        k = int(words[i])
+        f = [int(x) for x in words[i + 1:i + 1 + k]]
+        tris += [(f[0], f[j], f[j + 1]) for j in range(1, k - 1)]
+        i += 1 + k
+    return v, np.array(tris)
+
+
+def truth_normals(v, tris):
+    """Unit vertex normals of a closed triangle mesh, turned outward by its signed volume."""
+    n = np.cross(v[tris[:, 1]] - v[tris[:, 0]], v[tris[:, 2]] - v[tris[:, 0]])
+    acc = np.zeros_like(v)
+    for k in range(3):
+        np.add.at(acc, tris[:, k], n)
+    volume = np.einsum("ij,ij->i", v[tris[:, 0]], np.cross(v[tris[:, 1]], v[tris[:, 2]])).sum()
+    return np.sign(volume) * acc / (np.linalg.norm(acc, axis=1, keepdims=True) + 1e-300)
+
+
+def inward_share(truth, vertices, quads):
+    """Of the quads whose centre lies within a quarter edge of the true surface's vertices (webs
+    across gaps have no true normal), the share whose normal faces against the true one."""
+    points, normals = truth
+    p = vertices[quads]
+    centres, n = p.mean(axis=1), np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1])
+    edge = np.linalg.norm(p - np.roll(p, -1, axis=1), axis=2).mean()
+    inward = near_count = 0
+    for s in range(0, len(centres), 256):
+        d = ((centres[s:s + 256, None, :] - points[None]) ** 2).sum(axis=2)
+        near = np.sqrt(d.min(axis=1)) < 0.25 * edge
+        near_count += near.sum()
+        inward += (near & (np.einsum("ij,ij->i", n[s:s + 256], normals[d.argmin(axis=1)]) < 0)).sum()
+    return inward / max(1, near_count)
+
+
+def load_truths(names, deb):
+    tar = cgal_data_tar(deb)
+    truths = {}
+    for name in names:
+        if tar and name in TRUTH_FILES:
+            v, tris = read_off_mesh(tar.extractfile(TRUTH_FILES[name]).read())
+            truths[name] = (v, truth_normals(v, tris))
+    return truths
+
+
 def bunny() -> np.ndarray:
     with open(os.path.join(ROOT, "tests", "data", "bunny.ply"), "rb") as f:
         return read_ply(f.read())
@@ -146,11 +201,12 @@ def configurations():
         ("smooth_iterations=10", dict(raw, smooth_iterations=10)),
         ("subdivision_levels=1, no projection", dict(raw, subdivision_levels=1, project_subdivision=False)),
         ("subdivision_levels=1", dict(raw, subdivision_levels=1)),
+        ("detail preset", dict(scanquad.PRESETS["detail"])),
         ("quality preset", dict(scanquad.PRESETS["quality"])),
     ]
 
 
-def measure(points, faces, options, repeat):
+def measure(points, faces, options, repeat, truth=None):
     best = None
     for _ in range(repeat):
         start = time.perf_counter()
@@ -170,6 +226,7 @@ def measure(points, faces, options, repeat):
         "max": 1000.0 * quality["max_distance"] / diag,
         "seconds": best,
         "ok": ok,
+        "inward": inward_share(truth, m.vertices, m.quads) if truth is not None else None,
     }
 
 
@@ -181,7 +238,9 @@ def main(argv=None):
     parser.add_argument("--markdown", action="store_true", help="print Markdown tables")
     args = parser.parse_args(argv)
     clouds = load_clouds([c for c in args.clouds.split(",") if c], args.deb)
-    print("# quality preset: %r" % (scanquad.PRESETS["quality"],))
+    truths = load_truths(list(clouds), args.deb)
+    for preset in ("detail", "quality"):
+        print("# %s preset: %r" % (preset, scanquad.PRESETS[preset]))
     failed = False
     for name, points in clouds.items():
         faces = FACES.get(name, 2000)
@@ -189,24 +248,26 @@ def main(argv=None):
         print("%s: %d samples, target_faces=%d" % (name, len(points), faces))
         if args.markdown:
             print()
-            print("| option | faces | valence 4 | bad corners | reflex | mean dist | max dist | seconds | added |")
-            print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+            print("| option | faces | valence 4 | bad corners | reflex | inward | mean dist | max dist | seconds | added |")
+            print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
         raw_seconds = None
         for label, options in configurations():
-            r = measure(points, faces, options, args.repeat)
+            r = measure(points, faces, options, args.repeat, truths.get(name))
             failed |= not r["ok"]
             raw_seconds = r["seconds"] if raw_seconds is None else raw_seconds
             added = r["seconds"] - raw_seconds
-            cells = (label, r["faces"], 100 * r["v4"], 100 * r["bad"], 100 * r["reflex"], r["mean"], r["max"],
-                     r["seconds"], added)
+            inward = "-" if r["inward"] is None else "%.1f%%" % (100 * r["inward"])
+            cells = (label, r["faces"], 100 * r["v4"], 100 * r["bad"], 100 * r["reflex"], inward, r["mean"],
+                     r["max"], r["seconds"], added)
             if args.markdown:
-                row = "| %s | %d | %.1f%% | %.1f%% | %.1f%% | %.3f | %.2f | %.2f | %+.2f |" % cells
+                row = "| %s | %d | %.1f%% | %.1f%% | %.1f%% | %s | %.3f | %.2f | %.2f | %+.2f |" % cells
                 print(row if r["ok"] else row + " GUARANTEE FAILED")
             else:
-                print("  %-36s faces %6d  v4 %5.1f%%  bad %5.1f%%  reflex %5.1f%%  mean %.3f  max %6.2f  %.2f s (%+.2f)%s"
-                      % (cells + ("" if r["ok"] else "  GUARANTEE FAILED",)))
+                print("  %-36s faces %6d  v4 %5.1f%%  bad %5.1f%%  reflex %5.1f%%  inward %6s  mean %.3f  max %6.2f"
+                      "  %.2f s (%+.2f)%s" % (cells + ("" if r["ok"] else "  GUARANTEE FAILED",)))
     print()
-    print("distances in thousandths of the bounding-box diagonal; bad corners: signed sine < sin 10 deg")
+    print("distances in thousandths of the bounding-box diagonal; bad corners: signed sine < sin 10 deg;")
+    print("inward: quads on the true surface facing against its normal (clouds with a CGAL mesh only)")
     return 1 if failed else 0
 
 

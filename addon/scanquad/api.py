@@ -27,9 +27,22 @@ PRESETS = {
         "fill_size_weight": 0.0,
         "reduce_singularities": False,
     },
-    # Measured in docs/benchmarks.md ("Mesh optimisation"). topology stays "sphere": "auto" still
-    # finds a false handle on the bundled bunny at 3000 faces ("Topology from the data").
+    # What we recommend to artists (docs/benchmarks.md, "Mesh optimisation"): a quarter of the faces
+    # optimised, then one Catmull-Clark level projected onto the scan and relaxed again, so three
+    # vertices in four are regular by construction. topology stays "sphere": "auto" is measured in
+    # "Topology from the data".
     "quality": {
+        "align": "axis",
+        "topology": "sphere",
+        "rectify_iterations": 3,
+        "smooth_iterations": 10,
+        "subdivision_levels": 1,
+        "project_subdivision": True,
+        "fill_size_weight": 0.5,
+        "reduce_singularities": True,
+    },
+    # The same optimisation at the full face count, without subdivision: closest to the scan.
+    "detail": {
         "align": "axis",
         "topology": "sphere",
         "rectify_iterations": 3,

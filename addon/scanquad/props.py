@@ -111,7 +111,8 @@ def same_value(a, b):
 
 def _preset_items():
     described = {
-        "quality": "Recommended: rectified tiles, smoothing, fewer singularities, cleaner quads",
+        "quality": "Recommended: fewest singularities and cleanest quads (optimised, then subdivided once onto the scan)",
+        "detail": "Closest to the scan: the same optimisation at the full face count, no subdivision",
         "raw": "The paper's plain output, no optimisation",
     }
     items = [(name, name.title(), described.get(name, "Preset %r" % name)) for name in PRESETS]

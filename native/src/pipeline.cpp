@@ -46,6 +46,9 @@ private:
     double total_ = 0.0;
 };
 
+constexpr double kSimplifyMargin = 0.3;  // extra tiles built for the singularity reduction to collapse
+constexpr int64_t kSimplifyTiles = 8;
+
 void check_options(const Options& o) {
     if (o.target_faces < 0) throw InvalidInput("target_faces must be positive (or 0 to use leaf_size)");
     if (o.target_faces > 0 && o.target_faces < 6)
@@ -95,6 +98,14 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
                                   std::to_string(4 * tiles) + " points (one per vertex); meshed with " +
                                   std::to_string(4 * most - 2) + " faces instead");
         tiles = most;
+    }
+    // With singularity reduction the tree is built finer and simplified back to the face count
+    // (exact: collapses remove one face each), so collapses can choose where faces go. Meshes of
+    // fewer than kSimplifyTiles tiles have too few vertices of valence 4 or more to collapse.
+    int64_t final_base_faces = 0;
+    if (options.reduce_singularities && tiles >= kSimplifyTiles) {
+        final_base_faces = base_faces > 0 ? std::min(base_faces, 4 * tiles - 2) : 4 * tiles - 2;
+        tiles = std::min(report.points / 4, std::max(tiles, int64_t(std::ceil(double(tiles) * (1.0 + kSimplifyMargin)))));
     }
 
     clock.begin("kdtree");
@@ -173,8 +184,11 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     }
     if (options.reduce_singularities) {
         clock.begin("singularities");
-        const SingularityStats s = reduce_singularities(mesh, *surface, bounds, SingularityOptions{}, &progress);
+        SingularityOptions so;
+        so.target_faces = final_base_faces;
+        const SingularityStats s = reduce_singularities(mesh, *surface, bounds, so, &progress);
         report.singularity_rotations = s.rotations;
+        report.singularity_vertex_rotations = s.vertex_rotations;
         report.singularity_collapses = s.collapses;
         report.singularity_doublets = s.doublets;
         if (s.reverted) report.warnings.push_back("the singularity reduction was undone: its result failed the mesh check");
@@ -194,9 +208,18 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
             report.warnings.push_back("OpenSubdiv refused the mesh; it is returned without subdivision");
         } else {
             mesh = std::move(refined);
-            if (options.project_subdivision)
+            if (options.project_subdivision) {
                 for (int round = 0; round < 3; ++round)  // MLS projection converges in a few steps
                     report.subdivision_reverted += project_onto_samples(mesh, *surface, 1.0, &progress).reverted;
+                // The projection can pinch the refined faces: they are relaxed on the scan as the base was
+                // (no leaf boxes at this level: the projection keeps them on the samples).
+                if (options.smooth_iterations > 0) {
+                    SmoothingOptions so;
+                    so.iterations = options.smooth_iterations;
+                    report.smoothing_reverted +=
+                        smooth_constrained(mesh, *surface, std::vector<Box3>(mesh.vertices.size()), so, &progress).reverted;
+                }
+            }
         }
         clock.end();
     }

@@ -3,6 +3,7 @@
 #include "mesh_check.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace scanquad {
@@ -23,19 +24,66 @@ public:
 
     int64_t valence(int32_t v) const { return int64_t(vf_[size_t(v)].size()); }
 
-    // One sweep: doublets, collapses, then rotations. Returns the number of operations applied.
+    int64_t faces() const { return alive_faces_; }
+
+    // Best-first simplification down to `target` faces: doublets first, then rounds over every
+    // quad's two diagonals in order of cost. A candidate whose cost rose since it was ranked waits
+    // for the next round. When no collapse passes the geometric tests, they are relaxed in steps
+    // (counted in stats.relaxed). Returns false when even the link conditions leave none.
+    bool simplify_to(int64_t target, SingularityStats& stats) {
+        int relax = 0;
+        for (int32_t v = 0; v < int32_t(vf_.size()) && alive_faces_ > target; ++v)
+            if (valence(v) == 2 && remove_doublet(v)) ++stats.doublets;
+        struct Candidate {
+            double cost;
+            int32_t face;
+            int diagonal;
+        };
+        std::vector<Candidate> candidates;
+        while (alive_faces_ > target) {
+            candidates.clear();
+            for (int32_t f = 0; f < int32_t(m_.quads.size()); ++f)
+                if (face_alive_[size_t(f)])
+                    for (int o = 0; o < 2; ++o) candidates.push_back({collapse_cost(f, o), f, o});
+            std::sort(candidates.begin(), candidates.end(), [](const Candidate& x, const Candidate& y) {
+                return x.cost != y.cost ? x.cost < y.cost : x.face != y.face ? x.face < y.face : x.diagonal < y.diagonal;
+            });
+            // A quarter of the surplus per round, then the helpful operations around them.
+            const int64_t most = std::max<int64_t>(1, (alive_faces_ - target + 3) / 4);
+            int64_t applied = 0;
+            for (const Candidate& c : candidates) {
+                if (alive_faces_ <= target || applied >= most) break;
+                if (!face_alive_[size_t(c.face)] || collapse_cost(c.face, c.diagonal) > c.cost) continue;
+                if (collapse(c.face, c.diagonal, relax)) ++stats.collapses, ++applied;
+            }
+            if (applied == 0) {
+                if (relax == 2) return false;
+                ++relax, ++stats.relaxed;
+                continue;
+            }
+            for (int pass = 0; pass < options_.max_passes; ++pass)
+                if (sweep(stats) == 0 && lookahead(stats) == 0) break;
+        }
+        return true;
+    }
+
+    // One sweep: doublets, collapses (down to the target face count), then rotations. Returns the
+    // number of operations applied.
     int64_t sweep(SingularityStats& stats) {
         int64_t applied = 0;
-        for (int32_t v = 0; v < int32_t(vf_.size()); ++v)
+        const int64_t floor = std::max<int64_t>(6, options_.target_faces);  // collapses never go below the target
+        for (int32_t v = 0; v < int32_t(vf_.size()) && alive_faces_ > floor; ++v)
             if (valence(v) == 2 && remove_doublet(v)) ++stats.doublets, ++applied;
         if (options_.collapses)
-            for (int32_t f = 0; f < int32_t(m_.quads.size()); ++f)
+            for (int32_t f = 0; f < int32_t(m_.quads.size()) && alive_faces_ > floor; ++f)
                 if (face_alive_[size_t(f)] && try_collapse(f)) ++stats.collapses, ++applied;
         for (int32_t f = 0; f < int32_t(m_.quads.size()); ++f)
             for (int k = 0; k < 4 && face_alive_[size_t(f)]; ++k) {
                 const int32_t u = m_.quads[size_t(f)][size_t(k)], v = m_.quads[size_t(f)][size_t((k + 1) % 4)];
                 if (u < v && try_rotate(f, k)) ++stats.rotations, ++applied;
             }
+        for (int32_t v = 0; v < int32_t(vf_.size()); ++v)
+            if (!vf_[size_t(v)].empty() && try_rotate_vertex(v)) ++stats.vertex_rotations, ++applied;
         return applied;
     }
 
@@ -163,6 +211,12 @@ private:
     }
 
     // Whether the faces after an operation (with the current positions) are acceptable.
+    bool folds_nothing(const Region& before, const std::vector<Quad>& quads) const {
+        for (const Quad& q : quads)
+            if (!(quad_normal(m_.vertices, q).dot(before.normal) > 0.0)) return false;
+        return true;
+    }
+
     bool acceptable(const Region& before, const std::vector<Quad>& quads) const {
         double min_sine = 1.0;
         for (const Quad& q : quads) {
@@ -191,16 +245,27 @@ private:
         return true;
     }
 
+    int64_t collapse_delta(const Quad& q, int o) const {
+        const int32_t a = q[size_t(o)], b = q[size_t(o + 1)], c = q[size_t(o + 2)], d = q[size_t((o + 3) % 4)];
+        return dev(valence(a) + valence(c) - 2) - dev(valence(a)) - dev(valence(c)) + dev(valence(b) - 1) -
+               dev(valence(b)) + dev(valence(d) - 1) - dev(valence(d));
+    }
+
+    // Valence-deviation change plus the diagonal's length in the quad's mean edge lengths.
+    double collapse_cost(int32_t f, int o) const {
+        const Quad& q = m_.quads[size_t(f)];
+        double perimeter = 0.0;
+        for (int k = 0; k < 4; ++k) perimeter += (pos(q[size_t(k)]) - pos(q[size_t((k + 1) % 4)])).norm();
+        const double diagonal = (pos(q[size_t(o)]) - pos(q[size_t(o + 2)])).norm();
+        return double(collapse_delta(q, o)) + options_.diagonal_weight * diagonal / std::max(1e-300, 0.25 * perimeter);
+    }
+
     bool try_collapse(int32_t f) {
         if (alive_faces_ <= 6) return false;
         const Quad q = m_.quads[size_t(f)];
         // The diagonal whose collapse lowers the deviation most first.
         int64_t delta[2];
-        for (int o = 0; o < 2; ++o) {
-            const int32_t a = q[size_t(o)], b = q[size_t(o + 1)], c = q[size_t(o + 2)], d = q[size_t((o + 3) % 4)];
-            delta[o] = dev(valence(a) + valence(c) - 2) - dev(valence(a)) - dev(valence(c)) +
-                       dev(valence(b) - 1) - dev(valence(b)) + dev(valence(d) - 1) - dev(valence(d));
-        }
+        for (int o = 0; o < 2; ++o) delta[o] = collapse_delta(q, o);
         const int first = delta[1] < delta[0] ? 1 : 0;
         for (int o : {first, 1 - first}) {
             if (delta[o] >= 0) continue;
@@ -209,7 +274,8 @@ private:
         return false;
     }
 
-    bool collapse(int32_t f, int o) {
+    // relax 0: every geometric test; 1: folds only; 2: none (the link conditions still hold).
+    bool collapse(int32_t f, int o, int relax = 0) {
         const Quad q = m_.quads[size_t(f)];
         const int32_t a = q[size_t(o)], b = q[size_t(o + 1)], c = q[size_t(o + 2)], d = q[size_t((o + 3) % 4)];
         if (valence(b) < 4 || valence(d) < 4) return false;
@@ -244,7 +310,8 @@ private:
         for (const Vec3& candidate : {projected, mid, pa, pc}) {
             if (!candidate.allFinite()) continue;
             m_.vertices[size_t(a)] = candidate;
-            if (!acceptable(before, new_quads)) continue;
+            if (relax == 0 && !acceptable(before, new_quads)) continue;
+            if (relax == 1 && !folds_nothing(before, new_quads)) continue;
             // Apply: f goes, c's faces take a.
             kill_face(f);
             const std::vector<int32_t> moved = vf_[size_t(c)];
@@ -261,8 +328,107 @@ private:
         return false;
     }
 
-    // Rotates the edge from corner k to k+1 of face f1.
-    bool try_rotate(int32_t f1, int k) {
+public:
+    // A neutral rotation is kept only when a helpful operation follows it at once, inside the
+    // faces it touched (it moves a singularity next to its partner): a two-step search across the
+    // plateaus of the valence deviation, where single greedy steps stop.
+    int64_t lookahead(SingularityStats& stats) {
+        int64_t applied = 0;
+        const int64_t floor = std::max<int64_t>(6, options_.target_faces);
+        std::vector<int32_t> nearby;
+        for (int32_t f = 0; f < int32_t(m_.quads.size()); ++f)
+            for (int k = 0; k < 4 && face_alive_[size_t(f)]; ++k) {
+                const int32_t u = m_.quads[size_t(f)][size_t(k)], v = m_.quads[size_t(f)][size_t((k + 1) % 4)];
+                if (u > v || !try_rotate(f, k, 0)) continue;
+                if (last_delta_ < 0) {
+                    ++stats.rotations, ++applied;
+                    continue;
+                }
+                const Rotation undo = last_;
+                nearby.clear();
+                for (int side = 0; side < 2; ++side)
+                    for (int32_t w : m_.quads[size_t(side ? undo.f2 : undo.f1)])
+                        nearby.insert(nearby.end(), vf_[size_t(w)].begin(), vf_[size_t(w)].end());
+                std::sort(nearby.begin(), nearby.end());
+                nearby.erase(std::unique(nearby.begin(), nearby.end()), nearby.end());
+                bool followed = false;
+                for (size_t i = 0; i < nearby.size() && !followed; ++i) {
+                    const int32_t g = nearby[i];
+                    for (int j = 0; j < 4 && !followed && face_alive_[size_t(g)]; ++j) {
+                        const int32_t x = m_.quads[size_t(g)][size_t(j)], y = m_.quads[size_t(g)][size_t((j + 1) % 4)];
+                        if (x < y && try_rotate(g, j)) followed = true, stats.rotations += 2;
+                    }
+                    if (!followed && options_.collapses && alive_faces_ > floor && face_alive_[size_t(g)] &&
+                        try_collapse(g))
+                        followed = true, ++stats.rotations, ++stats.collapses;
+                }
+                if (followed) {
+                    ++applied;
+                } else {
+                    set_face(undo.f2, undo.q2);
+                    set_face(undo.f1, undo.q1);
+                }
+            }
+        return applied;
+    }
+
+private:
+    // Vertex rotation (Tarini et al. 2010): every edge at v turns one step about v, so its edge
+    // neighbours lose one valence and its diagonal neighbours gain one; v keeps its valence.
+    bool try_rotate_vertex(int32_t v) {
+        const size_t n = vf_[size_t(v)].size();
+        if (n < 3 || n > 12) return false;
+        // The fan in order: face i is (v, e[i], d[i], e[i+1]).
+        std::array<int32_t, 12> fan{}, e{}, d{};
+        fan[0] = vf_[size_t(v)][0];
+        for (size_t i = 0; i < n; ++i) {
+            const Quad& q = m_.quads[size_t(fan[i])];
+            const int k = index_in(q, v);
+            e[i] = q[size_t((k + 1) % 4)];
+            d[i] = q[size_t((k + 2) % 4)];
+            const int32_t next_edge = q[size_t((k + 3) % 4)];
+            if (i + 1 == n) {
+                if (next_edge != e[0]) return false;
+                break;
+            }
+            int32_t next = -1;  // the face across (v, next_edge)
+            for (int32_t g : vf_[size_t(v)]) {
+                const Quad& r = m_.quads[size_t(g)];
+                const int l = index_in(r, v);
+                if (g != fan[i] && r[size_t((l + 1) % 4)] == next_edge) next = g;
+            }
+            if (next < 0) return false;
+            fan[i + 1] = next;
+        }
+        for (size_t i = 0; i < n; ++i) {
+            if (valence(e[i]) < 4) return false;  // would fall below 3
+            for (size_t j = 0; j < n; ++j)
+                if (j != i && (d[i] == d[j] || d[i] == e[j])) return false;
+            if (is_edge(v, d[i])) return false;
+        }
+        int64_t delta = 0;
+        for (size_t i = 0; i < n; ++i)
+            delta += dev(valence(e[i]) - 1) - dev(valence(e[i])) + dev(valence(d[i]) + 1) - dev(valence(d[i]));
+        if (delta >= 0) return false;
+        std::vector<Quad> old_quads, new_quads;
+        for (size_t i = 0; i < n; ++i) {
+            old_quads.push_back(m_.quads[size_t(fan[i])]);
+            new_quads.push_back(Quad{v, d[i], e[(i + 1) % n], d[(i + 1) % n]});
+        }
+        const Region before = measure(old_quads);
+        if (!acceptable(before, new_quads)) return false;
+        for (size_t i = 0; i < n; ++i) set_face(fan[i], new_quads[i]);
+        return true;
+    }
+
+    struct Rotation {
+        int32_t f1 = -1, f2 = -1;
+        Quad q1{}, q2{};
+    };
+
+    // Rotates the edge from corner k to k+1 of face f1 when that changes the valence deviation by
+    // at most `max_delta` (and by the least of the two ways); the faces before go to last_.
+    bool try_rotate(int32_t f1, int k, int64_t max_delta = -1) {
         const Quad q1 = m_.quads[size_t(f1)];
         const int32_t u = q1[size_t(k)], v = q1[size_t((k + 1) % 4)];
         const int32_t a = q1[size_t((k + 2) % 4)], b = q1[size_t((k + 3) % 4)];
@@ -289,13 +455,15 @@ private:
         delta[1] = base + dev(valence(b) + 1) - dev(valence(b)) + dev(valence(d) + 1) - dev(valence(d));
         const int first = delta[1] < delta[0] ? 1 : 0;
         for (int o : {first, 1 - first}) {
-            if (delta[o] >= 0) continue;
+            if (delta[o] > max_delta) continue;
             const int32_t x = o == 0 ? a : b, y = o == 0 ? c : d;
             if (is_edge(x, y) || share_face(x, y, {f1, f2})) continue;
             const Quad n1 = o == 0 ? Quad{a, b, u, c} : Quad{b, u, c, d};
             const Quad n2 = o == 0 ? Quad{c, d, v, a} : Quad{d, v, a, b};
             const Region before = measure({q1, q2});
             if (!acceptable(before, {n1, n2})) continue;
+            last_ = {f1, f2, q1, q2};
+            last_delta_ = delta[o];
             set_face(f1, n1);
             set_face(f2, n2);
             return true;
@@ -310,6 +478,8 @@ private:
     std::vector<uint8_t> face_alive_;
     std::vector<std::vector<int32_t>> vf_;
     int64_t alive_faces_ = 0;
+    Rotation last_;
+    int64_t last_delta_ = 0;
 };
 
 bool same_topology(const MeshCheck& a, const MeshCheck& b) {
@@ -336,13 +506,21 @@ SingularityStats reduce_singularities(Mesh& mesh, const SampleSurface& surface, 
     const MeshCheck check_before = check_mesh(mesh);
     const Mesh original = mesh;
     const std::vector<Box3> original_bounds = bounds;
+    stats.faces_before = int64_t(mesh.quads.size());
     {
         Editor editor(mesh, surface, bounds, options);
-        for (int pass = 0; pass < options.max_passes; ++pass) {
-            ++stats.passes;
-            const int64_t applied = editor.sweep(stats);
-            if (progress) progress->update(double(pass + 1) / double(options.max_passes));
-            if (applied == 0) break;
+        // Helpful operations first; then the cheapest collapses down to the target; then
+        // rotations again around what those collapses changed.
+        for (int phase = 0; phase < 2; ++phase) {
+            for (int pass = 0; pass < options.max_passes; ++pass) {
+                ++stats.passes;
+                int64_t applied = editor.sweep(stats);
+                if (applied == 0) applied = editor.lookahead(stats);
+                if (progress) progress->update(0.5 * (phase + double(pass + 1) / double(options.max_passes)));
+                if (applied == 0) break;
+            }
+            if (options.target_faces <= 0 || editor.faces() <= options.target_faces) break;
+            editor.simplify_to(std::max<int64_t>(6, options.target_faces), stats);
         }
         editor.compact();
     }
@@ -353,6 +531,7 @@ SingularityStats reduce_singularities(Mesh& mesh, const SampleSurface& surface, 
         stats.reverted = true;
     }
     stats.deviation_after = valence_deviation(mesh);
+    stats.faces_after = int64_t(mesh.quads.size());
     return stats;
 }
 

@@ -7,11 +7,14 @@
 //   hexagon's two other diagonals (its ends lose one valence, the new edge's ends gain one);
 // - diagonal collapse: a quad is removed by merging two opposite corners (their valences add up
 //   minus two, the other two corners lose one);
+// - vertex rotation: every edge at a vertex turns one step about it (its edge neighbours lose one
+//   valence, its diagonal neighbours gain one);
 // - doublet removal: a vertex of valence 2 is removed and its two quads merged.
 //
 // Each operation is checked to keep the mesh closed, manifold, oriented and quad-only with the
 // same genus and components (link conditions; no vertex falls below valence 3), and accepted only
-// when it lowers the valence deviation, folds no face, creates no corner worse than the region
+// when it lowers the valence deviation (or, while simplifying to a face count, when it is the
+// cheapest collapse left), folds no face, creates no corner worse than the region
 // had, and does not move the surface away from the samples nearby.
 #include "progress.h"
 #include "smoothing.h"
@@ -20,13 +23,20 @@
 namespace scanquad {
 
 struct SingularityOptions {
-    int max_passes = 10;               //!< sweeps over all faces and edges; stops early when one changes nothing
+    int max_passes = 60;               //!< sweeps over all faces and edges; stops early when one changes nothing
     double distance_tolerance = 0.02;  //!< allowed increase of the nearby samples' mean distance, in local edge lengths
     bool collapses = true;             //!< allow diagonal collapses (each removes one face)
+    //! When > 0: first collapse best-first (lowest valence-deviation change, then shortest diagonal)
+    //! until exactly this many faces remain, as quad-mesh simplification does; the later sweeps then
+    //! keep the face count (no collapses or doublet removals). 0: collapse only where it helps.
+    int64_t target_faces = 0;
+    double diagonal_weight = 1.0;      //!< collapse cost per diagonal length, in the quad's mean edge lengths
 };
 
 struct SingularityStats {
-    int64_t rotations = 0, collapses = 0, doublets = 0;
+    int64_t rotations = 0, vertex_rotations = 0, collapses = 0, doublets = 0;
+    int64_t faces_before = 0, faces_after = 0;
+    int64_t relaxed = 0;    //!< times the simplification relaxed its geometric tests to reach the face count
     int64_t passes = 0;
     int64_t deviation_before = 0, deviation_after = 0;  //!< sum of (valence - 4)^2
     bool reverted = false;  //!< the final check failed and the input mesh was kept (never expected)

@@ -62,6 +62,8 @@ Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3
 
 // The samples' mean distance to a mesh whose topology is fixed: each sample's candidate faces
 // (those with the nearest centres) are found once, so each evaluation only measures distances.
+constexpr size_t kFinalCheckSamples = 200000;
+
 class FixedCandidates {
 public:
     // At most `max_samples` evenly strided samples take part: the mean of 100k of them decides a
@@ -239,6 +241,16 @@ SmoothingStats smooth_constrained(Mesh& mesh, const SampleSurface& surface, cons
     const size_t nv = mesh.vertices.size();
     const FixedCandidates distance(surface.samples(), mesh, 8);
     double current = distance.mean(mesh);
+    // The rounds are judged on fixed candidate faces; the result is judged at the end on the
+    // measure the benchmarks report (surface_distance), on at most kFinalCheckSamples samples.
+    std::vector<Vec3f> strided;
+    const std::vector<Vec3f>& all = surface.samples();
+    if (all.size() > kFinalCheckSamples)
+        for (size_t i = 0, stride = (all.size() + kFinalCheckSamples - 1) / kFinalCheckSamples; i < all.size(); i += stride)
+            strided.push_back(all[i]);
+    const std::vector<Vec3f>& check = strided.empty() ? all : strided;
+    const Mesh original = mesh;
+    const double before = surface_distance(check, mesh).mean;
     std::vector<Vec3> shift(nv), target(nv);
     std::vector<uint8_t> poor(nv);
     for (int it = 0; it < options.iterations; ++it) {
@@ -302,6 +314,11 @@ SmoothingStats smooth_constrained(Mesh& mesh, const SampleSurface& surface, cons
             break;
         }
         ++stats.rounds;
+    }
+    if (stats.rounds > 0 && surface_distance(check, mesh).mean > before) {
+        mesh = original;
+        stats.rounds = 0;
+        stats.undone = true;
     }
     return stats;
 }

@@ -66,6 +66,8 @@ struct SmoothingOptions {
 struct SmoothingStats {
     int64_t reverted = 0;    //!< vertex moves undone because a good face would have folded
     int64_t rounds = 0;      //!< rounds applied (fewer than asked when none could keep the distance)
+    bool undone = false;     //!< the rounds raised the samples' mean distance to the surface (the
+                             //!< exact measure, surface_distance) after all and were undone
 };
 
 //! Up to `iterations` Jacobi rounds over the #V vertices of the closed quad mesh: each vertex
@@ -75,8 +77,10 @@ struct SmoothingStats {
 //! (signed sine >= kBadCornerSine, same side) bad is undone. A round is kept only if the samples'
 //! mean distance to the surface (see surface_distance) does not grow; otherwise it is retried
 //! with only the vertices of poorly shaped faces relaxed, then half as far, then with the
-//! projection alone; if none keeps the distance, smoothing stops. So smoothing never increases
-//! the mean distance. Topology is unchanged; deterministic.
+//! projection alone; if none keeps the distance, smoothing stops. The rounds are judged on fixed
+//! candidate faces; at the end the result is checked with surface_distance (on every sample, or
+//! an even 200k of them) and undone if it is farther. So smoothing never increases the mean
+//! distance. Topology is unchanged; deterministic.
 SmoothingStats smooth_constrained(Mesh& mesh, const SampleSurface& surface, const std::vector<Box3>& bounds,
                                   const SmoothingOptions& options, Progress* progress = nullptr);
 

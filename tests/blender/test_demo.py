@@ -21,6 +21,6 @@ def test_demo_writes_blend_obj_and_png(tmp_path):
     assert os.path.getsize(tmp_path / "demo.png") > 5_000  # a real picture, not a blank
     vertices = pointio.read_obj(tmp_path / "demo.obj")
     faces = sum(1 for line in open(tmp_path / "demo.obj") if line.startswith("f "))
-    # 502 is the nearest achievable count; the quality preset's singularity reduction then
-    # collapses a few diagonals
-    assert 0.85 * 502 <= faces <= 502 and len(vertices) == faces + 2
+    # The quality preset meets the count exactly: 125 base faces collapsed from a finer tree, then
+    # one subdivision level.
+    assert faces == 500 and len(vertices) == faces + 2

@@ -124,7 +124,7 @@ def test_data_weight_checkbox_off_means_the_api_default(scene, recorded):
     assert recorded[-1]["fill_data_weight"] is None
 
 
-@pytest.mark.parametrize("preset", ["raw", "quality"])
+@pytest.mark.parametrize("preset", ["raw", "quality", "detail"])
 def test_operator_preset_sets_its_options(scene, recorded, preset):
     select(make_cloud("P", sphere_points(3000)))
     bpy.ops.object.scanquad_mesh(preset=preset)

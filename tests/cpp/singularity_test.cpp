@@ -138,3 +138,37 @@ TEST(Singularity, PipelineLowersDeviationAndKeepsEveryGuarantee) {
         EXPECT_EQ(again.vertices, m.vertices);
     }
 }
+
+TEST(Singularity, SimplifiesToExactlyTheTargetFaceCount) {
+    const std::vector<Vec3f> samples = cube_samples(40000);
+    const SampleSurface surface(samples);
+    for (int64_t target : {380, 301, 250, 200}) {
+        SCOPED_TRACE(target);
+        Mesh m = grid_cube(3);  // 8 by 8 quads per side: 384
+        std::vector<Box3> boxes;
+        SingularityOptions o;
+        o.target_faces = target;
+        const SingularityStats stats = reduce_singularities(m, surface, boxes, o);
+        EXPECT_FALSE(stats.reverted);
+        EXPECT_EQ(stats.faces_before, 384);
+        EXPECT_EQ(int64_t(m.quads.size()), target);
+        EXPECT_EQ(stats.faces_after, target);
+        EXPECT_EQ(boxes.size(), m.vertices.size());
+        expect_closed(m);
+    }
+}
+
+TEST(Singularity, SimplifyingATorusKeepsItsGenus) {
+    Mesh t;
+    ASSERT_TRUE(subdivide_catmull_clark(torus(8, 6), 1, t));  // 192 faces
+    std::vector<Vec3f> samples;
+    for (const Vec3& p : t.vertices) samples.push_back(p.cast<float>());
+    const SampleSurface surface(samples);
+    std::vector<Box3> boxes;
+    SingularityOptions o;
+    o.target_faces = 170;
+    const SingularityStats stats = reduce_singularities(t, surface, boxes, o);
+    EXPECT_FALSE(stats.reverted);
+    EXPECT_EQ(t.quads.size(), 170u);
+    expect_closed(t, 1);
+}

@@ -37,7 +37,7 @@ def test_output_types(cloud):
     assert_guarantees(m)
 
 
-@pytest.mark.parametrize("preset", ["raw", "quality"])
+@pytest.mark.parametrize("preset", ["raw", "quality", "detail"])
 def test_presets_are_valid_options(cloud, preset):
     assert_guarantees(scanquad.quad_mesh(cloud, **scanquad.PRESETS[preset]))
 

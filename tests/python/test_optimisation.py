@@ -47,6 +47,7 @@ OPTIONS = {
     "subdiv2 unprojected": dict(subdivision_levels=2, project_subdivision=False),
     # The preset with the default topology: "auto" (another issue's) may give genus > 0 on purpose.
     "quality": dict(scanquad.PRESETS["quality"], topology="sphere"),
+    "detail": dict(scanquad.PRESETS["detail"], topology="sphere"),
     "everything": dict(rectify_iterations=2, reduce_singularities=True, smooth_iterations=3, subdivision_levels=1),
 }
 
@@ -125,7 +126,24 @@ def test_singularity_reduction_raises_the_valence_4_share(clouds):
                 < api.mesh_quality(pts, raw.vertices, raw.quads)["valence_deviation"])
         opt = reduced.report["optimisation"]
         assert opt["singularity_rotations"] + opt["singularity_collapses"] + opt["singularity_doublets"] > 0
-        assert len(reduced.quads) <= len(raw.quads)
+        assert len(reduced.quads) == 400  # built finer and collapsed back to exactly the target
+
+
+@pytest.mark.parametrize("cloud", ["sphere", "bunny", "noisy cube", "lopsided", "flat square"])
+@pytest.mark.parametrize("target", [6, 7, 21, 33, 250, 401, 1000])
+def test_singularity_reduction_meets_target_faces_exactly(clouds, cloud, target):
+    pts = clouds[cloud]
+    raw = scanquad.quad_mesh(pts, target_faces=target)
+    m = scanquad.quad_mesh(pts, target_faces=target, reduce_singularities=True)
+    assert_guarantees(m)
+    # From 8 tiles (30 faces) up the tree is built finer and collapsed back to exactly the target;
+    # below, collapses only remove faces where they help.
+    assert len(m.quads) == target if len(raw.quads) >= 30 else len(m.quads) <= len(raw.quads)
+    # With subdivision the base gets the nearest whole count: final = 4 * round(target / 4).
+    s = scanquad.quad_mesh(pts, target_faces=target, reduce_singularities=True, subdivision_levels=1)
+    assert_guarantees(s)
+    if round(target / 4) >= 30:
+        assert len(s.quads) == 4 * round(target / 4)
 
 
 def test_large_cloud_with_the_quality_preset():
@@ -135,10 +153,12 @@ def test_large_cloud_with_the_quality_preset():
 
 
 def test_presets():
-    assert {"raw", "quality"} <= set(scanquad.PRESETS)
+    assert {"raw", "quality", "detail"} <= set(scanquad.PRESETS)
     assert scanquad.PRESETS["raw"]["reduce_singularities"] is False
     assert scanquad.PRESETS["quality"]["reduce_singularities"] is True
     assert scanquad.PRESETS["quality"]["smooth_iterations"] > 0
+    assert scanquad.PRESETS["quality"]["subdivision_levels"] == 1
+    assert scanquad.PRESETS["detail"]["subdivision_levels"] == 0
     pts = sphere(3000)
     raw = scanquad.quad_mesh(pts, target_faces=100, **scanquad.PRESETS["raw"])
     plain = scanquad.quad_mesh(pts, target_faces=100)
