@@ -105,7 +105,10 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     int64_t final_base_faces = 0;
     if (options.reduce_singularities && tiles >= kSimplifyTiles) {
         final_base_faces = base_faces > 0 ? std::min(base_faces, 4 * tiles - 2) : 4 * tiles - 2;
-        tiles = std::min(report.points / 4, std::max(tiles, int64_t(std::ceil(double(tiles) * (1.0 + kSimplifyMargin)))));
+        // Not in adaptive mode: there the frames already lay the quads along the shape, and the
+        // extra collapses cut across that flow (bent tube: 84% of the edges aligned fell to 64%).
+        const double margin = options.adaptive ? 0.0 : kSimplifyMargin;
+        tiles = std::min(report.points / 4, std::max(tiles, int64_t(std::ceil(double(tiles) * (1.0 + margin)))));
     }
 
     clock.begin("kdtree");

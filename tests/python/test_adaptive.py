@@ -180,6 +180,16 @@ def test_flow_follows_a_bent_tube_at_an_oblique_angle():
     assert adaptive >= axis + 0.4, (axis, adaptive)
 
 
+def test_the_quality_preset_keeps_the_flow_in_adaptive_mode():
+    """Its singularity reduction builds no extra tiles to collapse in adaptive mode: measured 84%
+    of all edges aligned on the bent tube and 88% on the capsule (64% and 67% when it did)."""
+    options = dict(scanquad.PRESETS["quality"], align="adaptive")
+    tube = scanquad.quad_mesh(bent_tube(30000) @ OBLIQUE.T, **options)
+    assert flow_alignment(tube, bent_tube_axis, OBLIQUE) >= 0.80
+    cap = scanquad.quad_mesh(capsule(30000) @ OBLIQUE.T, **options)
+    assert flow_alignment(cap, capsule_axis, OBLIQUE) >= 0.80
+
+
 @pytest.mark.parametrize("seed", [32, 5, 6])
 def test_flow_follows_a_small_bent_tube_whatever_the_sampling(seed):
     """Frames follow the centre line (the normal tensor's feature axis) on other samplings too:
