@@ -73,10 +73,10 @@ int main(int argc, char** argv) {
         sizes.clear();
         for (int i = 1; i < argc; ++i) sizes.push_back(std::atoll(argv[i]));
     }
-    std::printf("| points | leaves | faces | input s | kdtree s | leaf_fit s | tiles s | interconnect s | fillup s | "
+    std::printf("| points | leaves | faces | input s | kdtree s | leaf_fit s | tiles s | orient_tiles s | interconnect s | fillup s | "
                 "total s (1 thread) | total s (2 threads) | floor s | 1 thread / floor | 2 threads / floor | "
                 "peak MiB | input MiB | peak / input |\n");
-    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const int64_t n : sizes) {
         const std::vector<double> xyz = make_cloud(n);
         scanquad::PointsView view{xyz.data(), n, 24, 8, false};
@@ -97,10 +97,11 @@ int main(int argc, char** argv) {
             return 0.0;
         };
         const double input_mib = double(xyz.size() * sizeof(double)) / (1024.0 * 1024.0);
-        std::printf("| %lld | %lld | %lld | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f | %.2f | "
+        std::printf("| %lld | %lld | %lld | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f | %.2f | "
                     "%.1f | %.1f | %.2f |\n",
                     (long long)n, (long long)report.leaves, (long long)mesh.quads.size(), sec(report, "input"),
-                    sec(report, "kdtree"), sec(report, "leaf_fit"), sec(report, "tiles"), sec(report, "interconnect"),
+                    sec(report, "kdtree"), sec(report, "leaf_fit"), sec(report, "tiles"), sec(report, "orient_tiles"),
+                    sec(report, "interconnect"),
                     sec(report, "fillup"), sec(report, "total"), sec(report2, "total"), floor,
                     sec(report, "total") / floor, sec(report2, "total") / floor, double(peak) / 1024.0, input_mib,
                     double(peak) / 1024.0 / input_mib);
