@@ -262,7 +262,9 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
         // No more handles than the data show: the fill-up may merge loops only up to the piece's
         // estimated genus, and not at all when it cannot be estimated (a scan with holes).
         const auto estimate_start = std::chrono::steady_clock::now();
+        progress.begin("genus_estimate");  // a stage of its own: the progress callback can cancel it
         const GenusEstimate estimate = estimate_genus(pts, found.spacing);
+        progress.end();
         estimate_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - estimate_start).count();
         // (No warning then: most real scans are open somewhere, and genus 0 is the paper's answer.)
         inner.fill_max_merges = std::max<int64_t>(0, estimate.genus);
@@ -305,9 +307,21 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
             if (std::find(report.warnings.begin(), report.warnings.end(), w) == report.warnings.end())
                 report.warnings.push_back(w);
     }
-    if (out.quads.empty())
-        throw InvalidInput("no piece of the point cloud could be meshed (" + std::to_string(report.pieces_dropped) +
-                           " pieces dropped); use topology='sphere' or give more points");
+    if (out.quads.empty()) {
+        // No piece could be meshed on its own (each degenerate: points duplicated many times over,
+        // a flat or line-like cloud broken up): the whole cloud as one closed surface, as
+        // topology="sphere" meshes it; that raises only when the cloud itself is unusable.
+        const int64_t pieces = int64_t(found.pieces.size()) + found.dropped_pieces;
+        Options whole = options;
+        whole.topology_auto = false;
+        Report r;
+        Mesh m = quad_mesh(view, whole, progress_fn, r);
+        r.components = 1;
+        r.warnings.push_back("topology='auto' could mesh none of the cloud's " + std::to_string(pieces) +
+                             " pieces on its own; meshed it as one closed surface, as topology='sphere' does");
+        report = std::move(r);
+        return m;
+    }
     if (found.dropped_pieces)
         report.warnings.push_back("dropped " + std::to_string(found.dropped_points) + " points in " +
                                   std::to_string(found.dropped_pieces) + " pieces too small to mesh (outliers, debris)");

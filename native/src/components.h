@@ -40,8 +40,8 @@ Components find_components(const std::vector<Vec3f>& points, const ComponentOpti
 //! it cannot be estimated, target_faces shared in proportion to the pieces' surface)
 //! and returns them as one mesh with one closed component per piece; the report sums the pieces'
 //! figures and states the genus and component count found. When no piece is large enough on its
-//! own, the whole cloud is meshed as one piece (with a warning). Throws InvalidInput when no piece
-//! can be meshed.
+//! own, the whole cloud is meshed as one piece (with a warning); so it is, as "sphere" would, when
+//! no piece can be meshed on its own (points duplicated many times over, a flat cloud broken up).
 Mesh quad_mesh_components(const PointsView& view, const Options& options, const ProgressFn& progress,
                           Report& report);
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import scanquad
+from sq_helpers import assert_guarantees  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "blender_scripts"))
 import topology_clouds as tc  # noqa: E402
@@ -209,3 +210,28 @@ def test_presets_keep_genus_zero_until_handles_are_reliable():
     # default operator still expect its genus-0, one-piece result: no preset uses it yet.
     assert scanquad.PRESETS["quality"]["topology"] == "sphere"
     assert scanquad.PRESETS["raw"]["topology"] == "sphere"
+
+
+def test_auto_meshes_a_cloud_of_many_times_duplicated_points_as_one_surface():
+    """Every point 100 times over: no piece can be meshed on its own (each is one point repeated),
+    so "auto" meshes the whole cloud as "sphere" does, and says so."""
+    rng = np.random.default_rng(3)
+    p = rng.normal(size=(300, 3))
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    m = scanquad.quad_mesh(np.repeat(p, 100, axis=0), topology="auto")
+    assert_guarantees(m)
+    assert m.report["components"] == 1 and m.report["genus"] == 0
+    assert any("as topology='sphere' does" in w for w in m.report["warnings"])
+
+
+def test_auto_can_be_cancelled_in_every_stage():
+    p, _, _ = tc.torus(n=6000)
+    seen = []
+    m = scanquad.quad_mesh(p, target_faces=400, topology="auto", progress=lambda s, f: seen.append(s) or True)
+    stages = list(dict.fromkeys(seen))
+    assert "components" in stages and "genus_estimate" in stages and "fillup" in stages
+    # Every stage in the report's seconds reports progress, so Esc can stop it.
+    assert not set(m.report["seconds"]) - set(stages) - {"total"}, m.report["seconds"].keys()
+    for stage in stages:
+        with pytest.raises(scanquad.Cancelled):
+            scanquad.quad_mesh(p, target_faces=400, topology="auto", progress=lambda s, f, stop=stage: s != stop)
