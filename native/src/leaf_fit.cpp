@@ -1,11 +1,11 @@
 #include "leaf_fit.h"
 
+#include "parallel.h"
+
 #include <Eigen/Dense>
 #include <atomic>
 #include <cmath>
-#include <exception>
-#include <mutex>
-#include <system_error>
+#include <chrono>
 #include <thread>
 
 namespace scanquad {
@@ -128,8 +128,6 @@ std::vector<Vec3> fit_leaves(const std::vector<Vec3f>& points, const KdTree& tre
     const int64_t blocks = (count + kBlock - 1) / kBlock;
     std::atomic<int64_t> next{0}, done{0}, fallbacks{0}, clipped{0};
     std::atomic<bool> stop{false};
-    std::mutex mutex;
-    std::exception_ptr error;
     auto work = [&](bool caller) {
         int64_t my_fallbacks = 0, my_clipped = 0;
         for (int64_t blk; !stop.load(std::memory_order_relaxed) && (blk = next.fetch_add(1)) < blocks;) {
@@ -150,37 +148,14 @@ std::vector<Vec3> fit_leaves(const std::vector<Vec3f>& points, const KdTree& tre
         fallbacks += my_fallbacks;
         clipped += my_clipped;
     };
-    const int workers = int(std::min<int64_t>(resolve_threads(threads), blocks)) - 1;
-    std::vector<std::thread> pool;
-    try {
-        for (int w = 0; w < workers; ++w) {
-            pool.emplace_back([&] {
-                try {
-                    work(false);
-                } catch (...) {
-                    std::lock_guard<std::mutex> lock(mutex);
-                    if (!error) error = std::current_exception();
-                    stop = true;
-                }
-            });
-        }
-    } catch (const std::system_error&) {  // fewer threads than asked: the others do the work
-    }
-    try {
-        work(true);
+    run_on_threads(int(std::min<int64_t>(resolve_threads(threads), blocks)), stop, work, [&] {
         // The caller reports at least once, and keeps reporting while the workers finish.
         if (progress) progress->update(double(done.load()) / double(count));
         while (progress && done.load() < count && !stop.load()) {
             std::this_thread::sleep_for(std::chrono::milliseconds(5));
             progress->update(double(done.load()) / double(count));
         }
-    } catch (...) {
-        stop = true;
-        for (auto& t : pool) t.join();
-        throw;
-    }
-    for (auto& t : pool) t.join();
-    if (error) std::rethrow_exception(error);
+    });
     stats.plane_fallbacks += fallbacks.load();
     stats.clipped += clipped.load();
     return vertices;

@@ -1,16 +1,13 @@
 #include "orientation.h"
 
 #include "knn.h"
+#include "parallel.h"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <exception>
-#include <mutex>
-#include <system_error>
-#include <thread>
 
 namespace scanquad {
 
@@ -30,10 +27,11 @@ struct Link {
     int32_t i, j;
 };
 
-// Links from each point to its k nearest, as (i < j); duplicates are removed by propagate.
-void add_links(size_t t, const std::vector<uint32_t>& idx, const std::vector<double>& d2,
+// Links from point t to its `count` nearest, as (i < j); a link found from both ends comes twice,
+// and the spanning forest skips the second.
+void add_links(size_t t, const std::vector<uint32_t>& idx, const std::vector<double>& d2, size_t count,
                std::vector<Link>& links) {
-    for (size_t m = 0; m < idx.size(); ++m)
+    for (size_t m = 0; m < std::min(count, idx.size()); ++m)
         if (idx[m] != t) links.push_back({std::sqrt(d2[m]), int32_t(std::min<size_t>(t, idx[m])), int32_t(std::max<size_t>(t, idx[m]))});
 }
 
@@ -46,7 +44,7 @@ std::vector<Link> knn_links(const std::vector<Vec3>& centre, int neighbors) {
     std::vector<double> d2;
     for (size_t t = 0; t < centre.size(); ++t) {
         index.knn(centre[t], k, idx, d2);
-        add_links(t, idx, d2, links);
+        add_links(t, idx, d2, idx.size(), links);
     }
     return links;
 }
@@ -181,8 +179,8 @@ int64_t orient_tiles(const std::vector<Vec3f>& points, const KdTree& tree, const
     std::vector<std::vector<Link>> block_links(blocks);
     auto work = [&](size_t b) {
         const int k = std::min<int>(std::max(options.neighbors, options.normal_neighbors) + 1, int(sample.size()));
-        std::vector<uint32_t> idx, near;
-        std::vector<double> d2, near_d2;
+        std::vector<uint32_t> idx;
+        std::vector<double> d2;
         std::vector<Link>& links = block_links[b];
         for (size_t i = b * block; i < std::min(sample.size(), (b + 1) * block); ++i) {
             index.knn(sample[i], k, idx, d2);
@@ -196,44 +194,14 @@ int64_t orient_tiles(const std::vector<Vec3f>& points, const KdTree& tree, const
             eig.computeDirect(cov);  // closed form for 3 by 3
             normal[i] = eig.info() == Eigen::Success && eig.eigenvalues()(1) > 0.0 ? Vec3(eig.eigenvectors().col(0).normalized())
                                                                                     : Vec3::Zero();
-            const size_t l = std::min<size_t>(idx.size(), size_t(options.neighbors) + 1);
-            near.assign(idx.begin(), idx.begin() + long(l));
-            near_d2.assign(d2.begin(), d2.begin() + long(l));
-            add_links(i, near, near_d2, links);
+            add_links(i, idx, d2, size_t(options.neighbors) + 1, links);
         }
     };
     std::atomic<size_t> next_block{0};
-    auto worker = [&] {
-        for (size_t b; (b = next_block.fetch_add(1)) < blocks;) work(b);
-    };
-    {
-        std::vector<std::thread> pool;
-        const int extra = int(std::min<size_t>(size_t(resolve_threads(options.threads)), blocks)) - 1;
-        std::exception_ptr error;
-        std::mutex mutex;
-        try {
-            for (int w = 0; w < extra; ++w)
-                pool.emplace_back([&] {
-                    try {
-                        worker();
-                    } catch (...) {
-                        std::lock_guard<std::mutex> lock(mutex);
-                        if (!error) error = std::current_exception();
-                        next_block = blocks;
-                    }
-                });
-        } catch (const std::system_error&) {  // fewer threads than asked: the others do the work
-        }
-        try {
-            worker();
-        } catch (...) {
-            next_block = blocks;
-            for (auto& t : pool) t.join();
-            throw;
-        }
-        for (auto& t : pool) t.join();
-        if (error) std::rethrow_exception(error);
-    }
+    std::atomic<bool> stop{false};
+    run_on_threads(int(std::min<size_t>(size_t(resolve_threads(options.threads)), blocks)), stop, [&](bool) {
+        for (size_t b; !stop.load(std::memory_order_relaxed) && (b = next_block.fetch_add(1)) < blocks;) work(b);
+    });
     std::vector<Link> links;
     size_t total = 0;
     for (const auto& l : block_links) total += l.size();

@@ -250,7 +250,6 @@ SmoothingStats smooth_constrained(Mesh& mesh, const SampleSurface& surface, cons
             strided.push_back(all[i]);
     const std::vector<Vec3f>& check = strided.empty() ? all : strided;
     const Mesh original = mesh;
-    const double before = surface_distance(check, mesh).mean;
     std::vector<Vec3> shift(nv), target(nv);
     std::vector<uint8_t> poor(nv);
     for (int it = 0; it < options.iterations; ++it) {
@@ -315,7 +314,7 @@ SmoothingStats smooth_constrained(Mesh& mesh, const SampleSurface& surface, cons
         }
         ++stats.rounds;
     }
-    if (stats.rounds > 0 && surface_distance(check, mesh).mean > before) {
+    if (stats.rounds > 0 && surface_distance(check, mesh).mean > surface_distance(check, original).mean) {
         mesh = original;
         stats.rounds = 0;
         stats.undone = true;
