@@ -29,11 +29,11 @@ PRESETS = {
     },
     # What we recommend to artists (docs/benchmarks.md, "Mesh optimisation"): a quarter of the faces
     # optimised, then one Catmull-Clark level projected onto the scan and relaxed again, so three
-    # vertices in four are regular by construction. topology stays "sphere": "auto" is measured in
-    # "Topology from the data".
+    # vertices in four are regular by construction. topology "auto": the genus and the separate
+    # pieces come from the data ("Topology from the data").
     "quality": {
         "align": "axis",
-        "topology": "sphere",
+        "topology": "auto",
         "rectify_iterations": 3,
         "smooth_iterations": 10,
         "subdivision_levels": 1,
@@ -44,7 +44,7 @@ PRESETS = {
     # The same optimisation at the full face count, without subdivision: closest to the scan.
     "detail": {
         "align": "axis",
-        "topology": "sphere",
+        "topology": "auto",
         "rectify_iterations": 3,
         "smooth_iterations": 10,
         "subdivision_levels": 0,

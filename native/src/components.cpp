@@ -100,6 +100,13 @@ Components find_components(const std::vector<Vec3f>& points, const ComponentOpti
     std::vector<Vec3f> subset;
     subset.reserve(n / stride + 1);
     for (size_t i = 0; i < n; i += stride) subset.push_back(points[i]);
+    // Distinct positions only: a cloud whose samples are repeated (each point 100 times) has the
+    // density of its distinct points, not a spacing of zero.
+    const auto less = [](const Vec3f& a, const Vec3f& b) {
+        return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
+    };
+    std::sort(subset.begin(), subset.end(), less);
+    subset.erase(std::unique(subset.begin(), subset.end()), subset.end());
     {
         const NearestNeighbors index(subset);
         std::vector<uint32_t> idx;
@@ -112,7 +119,7 @@ Components find_components(const std::vector<Vec3f>& points, const ComponentOpti
         }
         out.spacing = median(probes) / std::sqrt(double(stride));
     }
-    if (!(out.spacing > 0.0)) out.spacing = 1e-6;  // almost every sample duplicated: link only equals
+    if (!(out.spacing > 0.0)) out.spacing = 1e-6;  // fewer than k + 1 distinct positions: link only equals
     out.link_radius = options.radius_factor * out.spacing;
     if (progress) progress->update(0.3);
 
@@ -150,7 +157,10 @@ Components find_components(const std::vector<Vec3f>& points, const ComponentOpti
     for (size_t c = 0; c < nc; ++c) all_cells[size_t(piece_of[sets.find(uint32_t(c))])].push_back(uint32_t(c));
     size_t largest = 0;
     for (const auto& p : all) largest = std::max(largest, p.size());
-    const double keep_from = std::max(double(options.min_points), options.min_fraction * double(largest));
+    // A cloud that is one connected piece is meshed whole, however few its samples: only pieces
+    // beside others can be debris.
+    const double keep_from = all.size() == 1
+        ? 0.0 : std::max(double(options.min_points), options.min_fraction * double(largest));
 
     std::vector<size_t> kept;
     for (size_t p = 0; p < all.size(); ++p) {
@@ -293,6 +303,13 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
         report.fillup_unsupported += r.fillup_unsupported;
         report.bridges_split += r.bridges_split;
         report.bridges_merged += r.bridges_merged;
+        report.singularity_rotations += r.singularity_rotations;
+        report.singularity_vertex_rotations += r.singularity_vertex_rotations;
+        report.singularity_collapses += r.singularity_collapses;
+        report.singularity_doublets += r.singularity_doublets;
+        report.tiles_reversed += r.tiles_reversed;
+        report.smoothing_reverted += r.smoothing_reverted;
+        report.subdivision_reverted += r.subdivision_reverted;
         report.flipped_outward = report.flipped_outward || r.flipped_outward;
         for (const auto& [stage, s] : r.seconds) {
             if (stage == "total") continue;

@@ -101,7 +101,9 @@ def _tube_curve(scene, name):
 
 
 # name: (builder(scene, name), outcome). Outcomes: ("ERROR", words the message must hold) for
-# an object that gives no mesh; ("MESH", None) or ("MESH", words of the one WARNING) for a mesh.
+# an object that gives no mesh; ("MESH", None) or ("MESH", words of the one WARNING) for a mesh,
+# optionally followed by its number of closed pieces when that is not 1 (the default preset finds
+# the separate pieces: topology "auto").
 def _cloud(points):
     return lambda scene, name: make_cloud(name, np.asarray(points, dtype=np.float64))
 
@@ -139,13 +141,13 @@ HOSTILE = {
     "H11_duplicated_x100": (_cloud(np.repeat(_unit_sphere(300), 100, axis=0)), ("MESH", None)),
     "H12_two_clusters_1e6": (_cloud(np.concatenate([_unit_sphere(2000, 4),
                                                     _unit_sphere(2000, 5) + [1e6, 0, 0]])),
-                             ("MESH", None)),
+                             ("MESH", None, 2)),
     "H13_half_outliers": (_cloud(np.concatenate([
         _unit_sphere(3000), np.random.default_rng(6).uniform(-2, 2, size=(3000, 3))])),
         ("MESH", None)),
     "H14_zero_area_faces": (_zero_area_faces, ("ERROR", "its faces have no area to sample")),
     "H15_text": (_text, ("MESH", None)),
-    "H16_flat_text": (_flat_text, ("MESH", None)),
+    "H16_flat_text": (_flat_text, ("MESH", None, 4)),  # F, l, a, t
     "H17_bezier_circle": (_bezier_circle, ("MESH", None)),
     "H18_tube_curve": (_tube_curve, ("MESH", None)),
     "H19_camera": (_camera, ("ERROR", "a camera has no points")),
@@ -312,7 +314,7 @@ def test_usable_object_is_meshed(hostile_run, name):
         assert warning in about[1][1], about
     result = bpy.data.objects[name + "_quads"]
     assert result.name in hostile_run["selected"]
-    check = assert_closed_quads(result)
+    check = assert_closed_quads(result, components=(HOSTILE[name][1] + (1,))[2])
     assert check["finite"] and check["all_vertices_used"], check
     source = hostile_run["objects"][name]
     np.testing.assert_array_equal(np.array(result.matrix_world), np.array(source.matrix_world))

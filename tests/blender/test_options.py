@@ -222,7 +222,7 @@ def test_topology_from_the_data_finds_two_pieces(scene):
 
 
 def test_sphere_result_line_has_no_topology(scene):
-    _mesh(**CUSTOM)
+    _mesh(**CUSTOM, topology="sphere")
     entry = operators.LAST_RESULTS[-1]
     texts = " ".join(text for text, _ in ui.result_lines(entry))
     assert "quads" in texts and "Topology" not in texts
@@ -246,11 +246,12 @@ def test_alignment_depth_matters_with_adaptive_alignment(scene):
 
 
 def test_fill_data_weight(scene):
-    v0, q0, _, _ = _mesh(**CUSTOM, use_fill_data_weight=False)
-    v1, q1, _, _ = _mesh(**CUSTOM, use_fill_data_weight=True, fill_data_weight=0.0)
+    sphere = dict(CUSTOM, topology="sphere")
+    v0, q0, _, _ = _mesh(**sphere, use_fill_data_weight=False)
+    v1, q1, _, _ = _mesh(**sphere, use_fill_data_weight=True, fill_data_weight=0.0)
     np.testing.assert_array_equal(q0, q1)  # None is 0 with topology "sphere"
     np.testing.assert_array_equal(v0, v1)
-    _, q2, _, _ = _mesh(**CUSTOM, use_fill_data_weight=True, fill_data_weight=5.0)
+    _, q2, _, _ = _mesh(**sphere, use_fill_data_weight=True, fill_data_weight=5.0)
     assert q2.shape != q0.shape or not np.array_equal(q0, q2)
 
 

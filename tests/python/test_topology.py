@@ -191,8 +191,10 @@ def test_auto_real_scans_are_one_genus_zero_piece(name):
 
 
 def test_all_debris_is_meshed_as_one_piece():
+    """Five far-apart clusters of 20 points, each too small to be more than debris."""
     rng = np.random.default_rng(0)
-    m = scanquad.quad_mesh(rng.uniform(-1, 1, size=(60, 3)), topology="auto")
+    clusters = [rng.uniform(-0.1, 0.1, size=(20, 3)) + [10.0 * k, 0, 0] for k in range(5)]
+    m = scanquad.quad_mesh(np.concatenate(clusters), topology="auto")
     assert _guarantees(m)["components"] == 1
     assert any("as one piece" in w for w in m.report["warnings"])
 
@@ -205,23 +207,42 @@ def test_bad_options_raise(bad):
         scanquad.quad_mesh(points, **bad)
 
 
-def test_presets_keep_genus_zero_until_handles_are_reliable():
-    # "auto" gets no false handle on the sweep of docs/benchmarks.md, but the in-Blender tests of the
-    # default operator still expect its genus-0, one-piece result: no preset uses it yet.
-    assert scanquad.PRESETS["quality"]["topology"] == "sphere"
+def test_presets_use_the_data_topology_except_raw():
+    # Issue 8: the recommended presets find genus and pieces from the data; "raw" is the paper's.
+    assert scanquad.PRESETS["quality"]["topology"] == "auto"
+    assert scanquad.PRESETS["detail"]["topology"] == "auto"
     assert scanquad.PRESETS["raw"]["topology"] == "sphere"
 
 
 def test_auto_meshes_a_cloud_of_many_times_duplicated_points_as_one_surface():
-    """Every point 100 times over: no piece can be meshed on its own (each is one point repeated),
-    so "auto" meshes the whole cloud as "sphere" does, and says so."""
+    """Every point 100 times over: the density is that of the distinct points, so the cloud is one
+    piece, meshed as "sphere" meshes it, without a warning."""
     rng = np.random.default_rng(3)
     p = rng.normal(size=(300, 3))
     p /= np.linalg.norm(p, axis=1, keepdims=True)
     m = scanquad.quad_mesh(np.repeat(p, 100, axis=0), topology="auto")
     assert_guarantees(m)
     assert m.report["components"] == 1 and m.report["genus"] == 0
-    assert any("as topology='sphere' does" in w for w in m.report["warnings"])
+    assert m.report["pieces_dropped"] == 0 and m.report["warnings"] == []
+
+
+def test_auto_meshes_a_small_cloud_of_one_piece_without_a_warning():
+    """Fewer samples than a debris piece may hold, but nothing beside them: that is the object."""
+    rng = np.random.default_rng(4)
+    p = rng.normal(size=(48, 3))
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    m = scanquad.quad_mesh(p, topology="auto")
+    assert_guarantees(m)
+    assert m.report["components"] == 1 and m.report["warnings"] == []
+
+
+def test_auto_sums_the_optimisation_figures_of_its_pieces():
+    p, _, _ = tc.two_spheres(n=6000)
+    m = scanquad.quad_mesh(p, target_faces=600, **scanquad.PRESETS["quality"])
+    assert m.report["components"] == 2
+    o = m.report["optimisation"]
+    assert o["singularity_collapses"] > 0 and o["singularity_rotations"] > 0
+    assert m.report["tiles_reversed"] > 0
 
 
 def test_auto_can_be_cancelled_in_every_stage():
