@@ -99,9 +99,12 @@ TEST(Components, AutoMeshesEachPieceClosed) {
 }
 
 TEST(Components, AutoMeshesAllDebrisAsOnePiece) {
+    // Five far-apart clusters of 20 points: each is debris, so the whole cloud is one piece (warned).
     test::Rng rng(3);
     std::vector<Vec3> p;
-    for (int i = 0; i < 50; ++i) p.emplace_back(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+    for (int k = 0; k < 5; ++k)
+        for (int i = 0; i < 20; ++i)
+            p.emplace_back(10.0 * k + rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1));
     Options o;
     o.topology_auto = true;
     Report r;
@@ -109,6 +112,27 @@ TEST(Components, AutoMeshesAllDebrisAsOnePiece) {
     EXPECT_TRUE(c.watertight && c.manifold && c.oriented);
     EXPECT_EQ(c.components, 1);
     EXPECT_FALSE(r.warnings.empty());
+}
+
+TEST(Components, ACloudOfOneSmallPieceIsMeshedWholeWithoutAWarning) {
+    test::Rng rng(3);
+    std::vector<Vec3> p;
+    for (int i = 0; i < 50; ++i) p.emplace_back(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+    const Components found = find_components(test::to_float(p));
+    ASSERT_EQ(found.pieces.size(), 1u);
+    EXPECT_EQ(found.pieces[0].size(), p.size());
+    EXPECT_EQ(found.dropped_pieces, 0);
+}
+
+TEST(Components, RepeatedPointsHaveTheSpacingOfTheDistinctOnes) {
+    const std::vector<Vec3> once = test::sphere(300);
+    std::vector<Vec3> repeated;
+    for (const Vec3& q : once)
+        for (int k = 0; k < 100; ++k) repeated.push_back(q);
+    const Components a = find_components(test::to_float(once)), b = find_components(test::to_float(repeated));
+    EXPECT_DOUBLE_EQ(a.spacing, b.spacing);
+    ASSERT_EQ(b.pieces.size(), 1u);
+    EXPECT_EQ(b.dropped_pieces, 0);
 }
 
 }  // namespace
