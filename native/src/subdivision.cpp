@@ -6,6 +6,7 @@
 #include <opensubdiv/far/topologyRefinerFactory.h>
 
 #include <algorithm>
+#include <cmath>
 #include <memory>
 
 namespace scanquad {
@@ -115,7 +116,24 @@ ProjectionStats project_onto_samples(Mesh& mesh, const SampleSurface& surface, d
         ++stats.projected;
         if (progress && (v & 4095) == 0) progress->update(double(v) / double(nv));
     }
-    stats.reverted = move_without_folding(mesh, target);
+    // A move that would fold or pinch a face is tried again at half, then a quarter, an eighth of
+    // its length (a vertex at a concave crease can still come closer to the samples).
+    const std::vector<Vec3> wanted = target;
+    for (int halving = 0; halving < 4; ++halving) {
+        const std::vector<Vec3> before = mesh.vertices;
+        stats.reverted = move_without_folding(mesh, target);
+        if (stats.reverted == 0) break;
+        const double step = std::ldexp(1.0, -(halving + 1));
+        bool any = false;
+        for (size_t v = 0; v < nv; ++v) {
+            target[v] = mesh.vertices[v];
+            if (mesh.vertices[v] == before[v] && wanted[v] != before[v]) {
+                target[v] = before[v] + step * (wanted[v] - before[v]);
+                any = true;
+            }
+        }
+        if (!any) break;
+    }
     return stats;
 }
 

@@ -20,7 +20,8 @@ struct ProjectionStats {
 };
 
 //! Moves every vertex onto `surface` (local fit of its nearest samples), by at most `max_move`
-//! times the mean length of its edges, then undoes the moves that would fold faces.
+//! times the mean length of its edges; a move that would fold or pinch a face is retried at half,
+//! a quarter and an eighth of its length, then undone.
 ProjectionStats project_onto_samples(Mesh& mesh, const SampleSurface& surface, double max_move = 0.5,
                                      Progress* progress = nullptr);
 
