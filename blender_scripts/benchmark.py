@@ -204,6 +204,12 @@ def compare(args, log):
     clouds = bench_data.cloud_set(REPO, args.cache, "quick" if args.quick else "full", log)
     if args.only:
         clouds = [c for c in clouds if any(o.lower() in c["name"].lower() for o in args.only)]
+    earlier = {}
+    if args.peers_from:
+        with open(args.peers_from) as f:
+            for r in json.load(f)["rows"]:
+                if r["method"] in METHODS[2:]:
+                    earlier[(r["cloud"], r["points"], r["target"], r["method"])] = r
     rows = []
     for cloud in clouds:
         points = cloud["points"]
@@ -220,7 +226,12 @@ def compare(args, log):
                 results[method] = run_scanquad(scanquad, points, target, opts)
             except Exception as exc:  # recorded like a peer's failure
                 results[method] = (None, {"ok": False, "error": "%s: %s" % (type(exc).__name__, exc)})
-        if cloud["peers"] and not args.scanquad_only:
+        kept = [earlier.get((cloud["name"], n, target, m)) for m in METHODS[2:]]
+        if cloud["peers"] and not args.scanquad_only and all(kept):
+            log("  peers: the rows of %s" % args.peers_from)
+            for r in kept:
+                results[r["method"]] = (None, dict(r, reused=True))
+        elif cloud["peers"] and not args.scanquad_only:
             cloud_path = os.path.join(work, "cloud.npy")
             np.save(cloud_path, points)
             results.update(peers(cloud_path, work, target, args.peer_timeout, log))
@@ -235,6 +246,10 @@ def compare(args, log):
             row = {"cloud": cloud["name"], "points": n, "target": target, "method": method,
                    "note": cloud["note"]}
             row.update({k: v for k, v in info.items() if k != "calibration_runs"})
+            if info.get("reused"):  # measured in the earlier run
+                rows.append(row)
+                log("  " + one_line(row))
+                continue
             if mesh is not None:
                 try:
                     row.update(measure(scanquad, mesh, points, cloud, diag, log))
@@ -488,8 +503,9 @@ def command_line(argv):
 def compare_doc(rows, floor, argv, elapsed):
     mc = machine()
     qf_scaled = "Blender's QuadriFlow refuses meshes with any edge shorter than 1e-4 units"
+    reused = any(r.get("reused") for r in rows)
     body = """Made by `%s` (%.0f s in all) on %s, %d cores (shared with other jobs: load %.1f
-when the run ended), %.0f GiB, Blender %s. Figures are of one run.
+when the run ended), %.0f GiB, Blender %s. Figures are of one run%s.
 
 Every method gets the same target face count, n/20 clamped to 1,000...20,000 (the `target`
 below); the peers get it as their own parameter. Methods:
@@ -543,7 +559,11 @@ Distance to the samples and to the ground truth, and valence-4 share, per method
 The native floor in this run:
 
 %s""" % (command_line(argv), elapsed, mc["cpu"], mc["cores"], mc["load"] or 0, mc["ram_gib"],
-         mc["blender"], open3d_version(), qf_scaled, format(DISTANCE_SAMPLES, ","),
+         mc["blender"],
+         "; the peers' rows (volume, QuadriFlow, Poisson) are those of an earlier run of the same clouds\n"
+         "and targets on the same machine, read from `--peers-from` (their code did not change; their\n"
+         "seconds were measured at another load)" if reused else "",
+         open3d_version(), qf_scaled, format(DISTANCE_SAMPLES, ","),
          format(GT_SAMPLES, ","), compare_table(rows), native_table(floor))
     return body
 
@@ -719,6 +739,9 @@ def parse(argv):
                    help="where scanquad_benchmark is built (default build-bench)")
     p.add_argument("--build-native", action="store_true", help="(re)build scanquad_benchmark first")
     p.add_argument("--json", help="also write the raw results here")
+    p.add_argument("--peers-from", metavar="JSON",
+                   help="take the peers' rows from an earlier --json run, for the clouds and targets it "
+                        "holds (their code does not change with ours); ScanQuad is measured again")
     return p.parse_args(argv)
 
 
