@@ -35,7 +35,7 @@ PRESETS = {
         "align": "axis",
         "topology": "auto",
         "rectify_iterations": 3,
-        "smooth_iterations": 10,
+        "smooth_iterations": 20,
         "subdivision_levels": 1,
         "project_subdivision": True,
         "fill_size_weight": 0.5,

@@ -48,6 +48,9 @@ private:
 
 constexpr double kSimplifyMargin = 0.3;  // extra tiles built for the singularity reduction to collapse
 constexpr int64_t kSimplifyTiles = 8;
+// Before a subdivision, operations may leave base corners down to sine -0.3 (about 17 degrees
+// reflex): the refinement, projection and smoothing repair most of them (bench: valence 4 +2.5 points).
+constexpr double kCornerFloor = -0.3;
 
 void check_options(const Options& o) {
     if (o.target_faces < 0) throw InvalidInput("target_faces must be positive (or 0 to use leaf_size)");
@@ -189,6 +192,8 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         clock.begin("singularities");
         SingularityOptions so;
         so.target_faces = final_base_faces;
+        // Not in adaptive mode: the operations it allows there cut across the flow (bent tube: 83% -> 75% aligned).
+        if (options.subdivision_levels > 0 && !options.adaptive) so.corner_floor = kCornerFloor;
         const SingularityStats s = reduce_singularities(mesh, *surface, bounds, so, &progress);
         report.singularity_rotations = s.rotations;
         report.singularity_vertex_rotations = s.vertex_rotations;

@@ -223,7 +223,7 @@ private:
             if (!(quad_normal(m_.vertices, q).dot(before.normal) > 0.0)) return false;  // folds
             min_sine = std::min(min_sine, min_corner_sine(m_.vertices, q));
         }
-        if (min_sine < std::min(before.min_sine, kBadCornerSine)) return false;
+        if (min_sine < std::min(before.min_sine, options_.corner_floor)) return false;
         return region_distance(before.samples, quads) <= before.distance + options_.distance_tolerance * before.edge;
     }
 

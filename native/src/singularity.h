@@ -31,6 +31,10 @@ struct SingularityOptions {
     //! keep the face count (no collapses or doublet removals). 0: collapse only where it helps.
     int64_t target_faces = 0;
     double diagonal_weight = 1.0;      //!< collapse cost per diagonal length, in the quad's mean edge lengths
+    //! An operation may not leave a corner whose signed sine is below min(this, the region's worst
+    //! before). kBadCornerSine: no new bad corner; lower values trade base corners (which the
+    //! subdivision, projection and smoothing mostly repair) for fewer singularities.
+    double corner_floor = kBadCornerSine;
 };
 
 struct SingularityStats {

@@ -146,6 +146,17 @@ def test_singularity_reduction_meets_target_faces_exactly(clouds, cloud, target)
         assert len(s.quads) == 4 * round(target / 4)
 
 
+def test_quality_preset_makes_most_bunny_vertices_regular(clouds):
+    # Before a subdivision the reduction may leave poor base corners (the refinement repairs
+    # most): 92.3% of the vertices had valence 4 with no new bad base corner allowed, 95.0% now.
+    pts = clouds["bunny"]
+    m = scanquad.quad_mesh(pts, target_faces=2000, **dict(scanquad.PRESETS["quality"], topology="sphere"))
+    assert_guarantees(m)
+    assert len(m.quads) == 2000
+    assert scanquad.check_mesh(m.vertices, m.quads)["valence4_share"] >= 0.94
+    assert api.mesh_quality(pts, m.vertices, m.quads)["bad_corner_share"] < 0.02
+
+
 def test_large_cloud_with_the_quality_preset():
     pts = noisy(sphere(200_000, seed=11), 0.002)
     m = scanquad.quad_mesh(pts, target_faces=20_000, **dict(scanquad.PRESETS["quality"], topology="sphere"))
