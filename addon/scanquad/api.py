@@ -219,7 +219,9 @@ def quad_mesh(
     topology:           "sphere" (the paper: one closed genus-0 piece) or "auto" (the genus and
                         the separate pieces from the data: the cloud is split into connected
                         pieces, debris is dropped, handles are bridged; report["genus"] and
-                        report["components"] say what was found).
+                        report["components"] say what was found, report["genus_estimate"] how
+                        many handles the samples show (-1: unknown, as for an open scan), and a
+                        warning says when the resolution was too coarse to open them all).
     fill_data_weight:   weight of the fill-up's data term (quads far from every sample close
                         last); None: 0 (the paper's objective) with "sphere", 1 with "auto".
     fill_size_weight:   weight of a size term beyond the paper (0: the paper's objective) that

@@ -101,6 +101,7 @@ py::dict report_of(const Report& r) {
     d["flipped_outward"] = r.flipped_outward;
     d["tiles_reversed"] = r.tiles_reversed;
     d["genus"] = r.genus;
+    d["genus_estimate"] = r.genus_estimate;
     d["components"] = r.components;
     d["pieces_dropped"] = r.pieces_dropped;
     d["debris_points"] = r.debris_points;

@@ -256,6 +256,7 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
     for (double a : found.area) total_area += a;
     Mesh out;
     double estimate_seconds = 0.0;
+    int64_t estimated = -1, missing = 0;  // handles the data show (pieces with an estimate), and not found
     for (size_t k = 0; k < found.pieces.size(); ++k) {
         const std::vector<int64_t>& piece = found.pieces[k];
         std::vector<Vec3f> pts(piece.size());
@@ -278,6 +279,7 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
         estimate_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - estimate_start).count();
         // (No warning then: most real scans are open somewhere, and genus 0 is the paper's answer.)
         inner.fill_max_merges = std::max<int64_t>(0, estimate.genus);
+        if (estimate.genus >= 0) estimated = std::max<int64_t>(0, estimated) + estimate.genus;
         Report r;
         Mesh m;
         try {
@@ -303,6 +305,7 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
         report.fillup_unsupported += r.fillup_unsupported;
         report.bridges_split += r.bridges_split;
         report.bridges_merged += r.bridges_merged;
+        missing += std::max<int64_t>(0, estimate.genus - r.bridges_merged);
         report.singularity_rotations += r.singularity_rotations;
         report.singularity_vertex_rotations += r.singularity_vertex_rotations;
         report.singularity_collapses += r.singularity_collapses;
@@ -339,6 +342,13 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
         report = std::move(r);
         return m;
     }
+    report.genus_estimate = estimated;
+    // Too coarse for a thin handle: say so, with what to change (the mesh is still closed, genus lower).
+    if (missing > 0)
+        report.warnings.push_back("the samples show " + std::to_string(estimated) +
+                                  (estimated == 1 ? " handle" : " handles") + " but the mesh has " +
+                                  std::to_string(estimated - missing) + " at this resolution: raise target_faces " +
+                                  "(or lower leaf_size) so that thin handles get several faces around");
     if (found.dropped_pieces)
         report.warnings.push_back("dropped " + std::to_string(found.dropped_points) + " points in " +
                                   std::to_string(found.dropped_pieces) + " pieces too small to mesh (outliers, debris)");

@@ -43,6 +43,9 @@ struct Report {
     int64_t genus = 0, components = 1;  //!< of the result (by construction in topology="sphere")
     int64_t pieces_dropped = 0, debris_points = 0;  //!< topology="auto": pieces too small to mesh
     int64_t bridges_split = 0, bridges_merged = 0;  //!< fill-up bridges (each merge adds a handle)
+    //! topology="auto": handles the samples show (genus_estimate.h), summed over the pieces whose
+    //! estimate is known; -1 when none is (open scans). 0 with topology="sphere".
+    int64_t genus_estimate = 0;
     int64_t fillup_unsupported = 0;     //!< fill-up quads far from every sample (data term on)
     int64_t singularity_rotations = 0, singularity_vertex_rotations = 0, singularity_collapses = 0, singularity_doublets = 0;
     int64_t tiles_reversed = 0;  //!< tiles turned by the orientation before interconnection

@@ -149,7 +149,8 @@ HOSTILE = {
     "H15_text": (_text, ("MESH", None)),
     "H16_flat_text": (_flat_text, ("MESH", None, 4)),  # F, l, a, t
     "H17_bezier_circle": (_bezier_circle, ("MESH", None)),
-    "H18_tube_curve": (_tube_curve, ("MESH", None)),
+    # A torus-like tube at the default leaf size is too coarse for its hole: closed, and said so.
+    "H18_tube_curve": (_tube_curve, ("MESH", "the samples show 1 handle but the mesh has 0")),
     "H19_camera": (_camera, ("ERROR", "a camera has no points")),
     "H20_empty": (_empty, ("ERROR", "an empty has no points")),
     "Z_good": (_cloud(sphere_points(3000, seed=2)), ("MESH", None)),

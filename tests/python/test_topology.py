@@ -226,6 +226,33 @@ def test_auto_meshes_a_cloud_of_many_times_duplicated_points_as_one_surface():
     assert m.report["pieces_dropped"] == 0 and m.report["warnings"] == []
 
 
+def test_auto_says_when_the_resolution_is_too_coarse_for_a_handle():
+    """The mug's handle (tube radius 0.08) at 250 faces is about two faces around: not opened.
+    The report says how many handles the samples show and a warning says what to change."""
+    p, g, _ = tc.mug()
+    coarse = scanquad.quad_mesh(p, target_faces=250, topology="auto")
+    assert_guarantees(coarse)
+    assert coarse.report["genus"] == 0 and coarse.report["genus_estimate"] == g == 1
+    assert any("show 1 handle but the mesh has 0" in w and "raise target_faces" in w
+               for w in coarse.report["warnings"])
+    fine = scanquad.quad_mesh(p, target_faces=2000, topology="auto")
+    assert fine.report["genus"] == fine.report["genus_estimate"] == 1
+    assert not any("handle" in w for w in fine.report["warnings"])
+
+
+def test_genus_estimate_is_unknown_for_an_open_scan_and_zero_in_sphere_mode():
+    points = _hemisphere()
+    assert scanquad.quad_mesh(points, target_faces=300, topology="auto").report["genus_estimate"] == -1
+    assert scanquad.quad_mesh(points, target_faces=300).report["genus_estimate"] == 0
+
+
+def _hemisphere(n=6000, seed=8):
+    rng = np.random.default_rng(seed)
+    p = rng.normal(size=(n, 3))
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    return p[p[:, 2] > 0]
+
+
 def test_auto_meshes_a_small_cloud_of_one_piece_without_a_warning():
     """Fewer samples than a debris piece may hold, but nothing beside them: that is the object."""
     rng = np.random.default_rng(4)
