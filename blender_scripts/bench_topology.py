@@ -10,7 +10,9 @@ found against the truth, the bridges, the quads whose centre is farther than the
 length from every sample ("far quads"), the mean distance from the ground truth to the mesh (in
 thousandths of the cloud's bounding-box diagonal; the truth of a synthetic cloud is a dense
 sampling of its analytic surface, 200k points, another seed; that of a real scan is its samples),
-and the seconds. Then the seconds "auto" adds at 1.4M points.
+and the seconds; last, the genus and components the quality preset (topology "auto") finds, and
+its far quads. Then the seconds "auto" adds at 1.4M points, to the plain pipeline and to the
+quality preset.
 
 --seeds N: the robustness sweep. Every cloud of --clouds (synthetic ones drawn with seeds 100 to
 99 + N; each real scan, having one cloud only, subsampled to a different 90% with each seed) is
@@ -106,8 +108,9 @@ def table(args):
     print("target_faces=%d" % faces)
     print()
     print("| cloud | points | truth g/C | sphere g/C | auto g/C | auto bridges split/merged "
-          "| far quads sphere/auto | mean dist to truth sphere/auto | seconds sphere/auto |")
-    print("|---|---:|---|---|---|---|---|---|---|")
+          "| far quads sphere/auto | mean dist to truth sphere/auto | seconds sphere/auto "
+          "| quality preset g/C, far quads |")
+    print("|---|---:|---|---|---|---|---|---|---|---|")
     ok = True
     for name, pts, g, c0, truth in clouds:
         res = {}
@@ -118,12 +121,19 @@ def table(args):
             c, far, md = figures(pts, m, truth)
             ok &= guarantees_hold(c)
             res[topo] = (c, far, md, dt, m.report)
+        m = scanquad.quad_mesh(pts, target_faces=faces, **scanquad.PRESETS["quality"])
+        qc, qfar, _ = figures(pts, m, truth)
+        ok &= guarantees_hold(qc)
         s, a = res["sphere"], res["auto"]
-        right = a[0]["genus"] == g and a[0]["components"] == c0
-        auto = "%d/%d" % (a[0]["genus"], a[0]["components"])
-        print("| %s | %d | %d/%d | %d/%d | %s | %d/%d | %d/%d | %.2f/%.2f | %.2f/%.2f |" % (
-            name, len(pts), g, c0, s[0]["genus"], s[0]["components"], auto if right else "**%s**" % auto,
-            a[4]["bridges"]["split"], a[4]["bridges"]["merged"], s[1], a[1], s[2], a[2], s[3], a[3]))
+
+        def found(c):
+            text = "%d/%d" % (c["genus"], c["components"])
+            return text if c["genus"] == g and c["components"] == c0 else "**%s**" % text
+
+        print("| %s | %d | %d/%d | %d/%d | %s | %d/%d | %d/%d | %.2f/%.2f | %.2f/%.2f | %s, %d |" % (
+            name, len(pts), g, c0, s[0]["genus"], s[0]["components"], found(a[0]),
+            a[4]["bridges"]["split"], a[4]["bridges"]["merged"], s[1], a[1], s[2], a[2], s[3], a[3],
+            found(qc), qfar))
         sys.stdout.flush()
     return ok
 
@@ -187,6 +197,18 @@ def timing(args):
                                   times["auto"][0] - times["sphere"][0]))
     print("auto stages: " + ", ".join("%s %.2f" % kv for kv in times["auto"][1].items()))
     print("sphere stages: " + ", ".join("%s %.2f" % kv for kv in times["sphere"][1].items()))
+    preset = {}
+    for topo in ("sphere", "auto"):
+        options = dict(scanquad.PRESETS["quality"], topology=topo)
+        best = None
+        for _ in range(args.repeat):
+            t = time.perf_counter()
+            scanquad.quad_mesh(pts, target_faces=20000, threads=1, **options)
+            dt = time.perf_counter() - t
+            best = dt if best is None else min(best, dt)
+        preset[topo] = best
+    print("The quality preset (topology 'auto'), same cloud and faces: %.2f s; with topology 'sphere' %.2f s;"
+          " auto adds %.2f s." % (preset["auto"], preset["sphere"], preset["auto"] - preset["sphere"]))
 
 
 def main(argv=None):
