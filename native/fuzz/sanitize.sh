@@ -57,10 +57,13 @@ build_asan() {
     configure_build "$ROOT/build-asan" -- -DCMAKE_BUILD_TYPE=RelWithDebInfo \
         "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g" -DSCANQUAD_SANITIZE=address,undefined \
         -DSCANQUAD_MODULE_DIR="$(asan_module_dir)" || return 1
-    # The package's .py files next to the sanitized module.
+    # The package's .py files next to the sanitized module: copies, refreshed on every run (links
+    # would let a copy into this folder overwrite the sources).
     local f
     for f in "$ROOT"/addon/scanquad/*.py "$ROOT"/addon/scanquad/*.pyi; do
-        [[ -e $f ]] && ln -sf "$f" "$(asan_module_dir)/"
+        [[ -e $f ]] || continue
+        rm -f "$(asan_module_dir)/$(basename "$f")"
+        cp "$f" "$(asan_module_dir)/"
     done
     return 0
 }
