@@ -199,6 +199,7 @@ def configurations():
         ("rectify_iterations=3", dict(raw, rectify_iterations=3)),
         ("reduce_singularities", dict(raw, reduce_singularities=True)),
         ("smooth_iterations=10", dict(raw, smooth_iterations=10)),
+        ("untangle", dict(raw, untangle=True)),
         ("subdivision_levels=1, no projection", dict(raw, subdivision_levels=1, project_subdivision=False)),
         ("subdivision_levels=1", dict(raw, subdivision_levels=1)),
         ("detail preset", dict(scanquad.PRESETS["detail"])),

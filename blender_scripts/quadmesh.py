@@ -74,6 +74,9 @@ def build_parser(presets=("raw", "quality")):
                         default=None,
                         help="edge rotations and diagonal collapses that raise the share of "
                              "regular (valence-4) vertices; the face count drops a little")
+    parser.add_argument("--untangle", action=argparse.BooleanOptionalAction, default=None,
+                        help="re-embed folded regions (faces facing against the scan's surface) "
+                             "fold-free before the smoothing; the topology is unchanged")
     parser.add_argument("--subdiv", type=int, metavar="N",
                         help="Catmull-Clark subdivision levels (0-3)")
     parser.add_argument("--project-subdivision", action=argparse.BooleanOptionalAction,
@@ -103,7 +106,7 @@ FLAG_OPTIONS = {
     "target_faces": "target_faces", "leaf_size": "leaf_size", "topology": "topology",
     "align": "align", "align_depth": "align_depth", "rectify": "rectify_iterations",
     "smooth": "smooth_iterations", "reduce_singularities": "reduce_singularities",
-    "subdiv": "subdivision_levels", "project_subdivision": "project_subdivision",
+    "subdiv": "subdivision_levels", "project_subdivision": "project_subdivision", "untangle": "untangle",
     "fill_size_weight": "fill_size_weight", "fill_data_weight": "fill_data_weight",
     "interconnect_lambda": "interconnect_lambda", "threads": "threads",
 }

@@ -50,6 +50,7 @@ PRESETS = {
         "subdivision_levels": 0,
         "fill_size_weight": 0.5,
         "reduce_singularities": True,
+        "untangle": True,
     },
 }
 
@@ -200,6 +201,7 @@ def quad_mesh(
     interconnect_lambda=4.0,
     reduce_singularities=False,
     project_subdivision=True,
+    untangle=False,
     align_depth=8,
     threads=0,
 ) -> QuadMesh:
@@ -232,6 +234,11 @@ def quad_mesh(
                         guarantee. Diagonal collapses remove faces, so the count drops a little.
     project_subdivision: move the vertices added by subdivision onto a local fit of the nearest
                         samples (detail from the scan) instead of only rounding the base mesh.
+    untangle:           find folded regions (faces facing against the samples' oriented
+                        surface, a pleat where the mesh doubles back) before the smoothing, and
+                        again after a subdivision's projection, and re-embed them fold-free with
+                        the topology unchanged; report["optimisation"]["untangled_regions"]
+                        counts them, ["folded_faces"] the folded faces found.
     align_depth:        align="adaptive": kd-tree nodes down to this depth (root 0) may take
                         their own robust principal axes where their shape differs (0-16).
     threads:            threads for the kd-tree and the leaf fits; 0: all cores. The result is
@@ -276,7 +283,8 @@ def quad_mesh(
     threads = _count("threads", threads, 0)
     if threads > 64:
         raise ValueError("threads must be 0 (all cores) to 64; got %d" % threads)
-    for name, flag in (("reduce_singularities", reduce_singularities), ("project_subdivision", project_subdivision)):
+    for name, flag in (("reduce_singularities", reduce_singularities), ("project_subdivision", project_subdivision),
+                       ("untangle", untangle)):
         if not isinstance(flag, (bool, np.bool_)):
             raise ValueError("%s must be True or False; got %r" % (name, flag))
 
@@ -296,6 +304,7 @@ def quad_mesh(
         "interconnect_lambda": interconnect_lambda,
         "reduce_singularities": bool(reduce_singularities),
         "project_subdivision": bool(project_subdivision),
+        "untangle": bool(untangle),
         "align_depth": align_depth,
         "threads": threads,
     }

@@ -490,6 +490,7 @@ def draw_options(layout, holder):
     col.prop(holder, "rectify_iterations")
     col.prop(holder, "smooth_iterations")
     layout.prop(holder, "reduce_singularities")
+    layout.prop(holder, "untangle")
     col = layout.column(align=True)
     col.prop(holder, "subdivision_levels")
     row = col.row()

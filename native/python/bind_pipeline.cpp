@@ -58,6 +58,7 @@ Options options_of(const py::dict& d) {
     get("threads", o.threads);
     get("reduce_singularities", o.reduce_singularities);
     get("project_subdivision", o.project_subdivision);
+    get("untangle", o.untangle);
     get("fill_weight_data", o.fill_weight_data);
     if (d.contains("topology")) {
         const auto topology = d["topology"].cast<std::string>();
@@ -95,6 +96,8 @@ py::dict report_of(const Report& r) {
     optimisation["singularity_vertex_rotations"] = r.singularity_vertex_rotations;
     optimisation["singularity_collapses"] = r.singularity_collapses;
     optimisation["singularity_doublets"] = r.singularity_doublets;
+    optimisation["untangled_regions"] = r.untangled_regions;
+    optimisation["folded_faces"] = r.folded_faces;
     optimisation["smoothing_reverted"] = r.smoothing_reverted;
     optimisation["subdivision_reverted"] = r.subdivision_reverted;
     d["optimisation"] = optimisation;

@@ -311,6 +311,8 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
         report.singularity_collapses += r.singularity_collapses;
         report.singularity_doublets += r.singularity_doublets;
         report.tiles_reversed += r.tiles_reversed;
+        report.untangled_regions += r.untangled_regions;
+        report.folded_faces += r.folded_faces;
         report.smoothing_reverted += r.smoothing_reverted;
         report.subdivision_reverted += r.subdivision_reverted;
         report.flipped_outward = report.flipped_outward || r.flipped_outward;

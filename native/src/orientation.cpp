@@ -170,6 +170,20 @@ int64_t orient_tiles(const std::vector<Vec3f>& points, const KdTree& tree, const
         }
     }
     if (sample.size() < 4 * n) return orient_tiles(vertices, tiles, options);  // too few samples to be finer
+    const std::vector<Vec3> normal = oriented_normals(sample, options);
+    // Each tile turns to the side most of its oriented samples face.
+    std::vector<double> vote(n, 0.0);
+    for (size_t i = 0; i < sample.size(); ++i) {
+        const size_t t = size_t(owner[i]);
+        vote[t] += normal[i].dot(tile_normal(vertices, tiles[t]));
+    }
+    std::vector<uint8_t> reversed(n, 0);
+    for (size_t t = 0; t < n; ++t) reversed[t] = vote[t] < 0.0;
+    return reverse(tiles, reversed);
+}
+
+std::vector<Vec3> oriented_normals(const std::vector<Vec3>& sample, const OrientationOptions& options) {
+    if (sample.size() < 2) return std::vector<Vec3>(sample.size(), Vec3::Zero());
     // One neighbour query per sample gives both its unsigned normal (least-variance direction of
     // its neighbours) and its links. Blocks of samples go to the threads; each block's links are
     // kept apart and joined in block order, so the result does not depend on the thread count.
@@ -211,15 +225,7 @@ int64_t orient_tiles(const std::vector<Vec3f>& points, const KdTree& tree, const
         std::vector<Link>().swap(l);
     }
     propagate(sample, normal, std::move(links), options, false);
-    // Each tile turns to the side most of its oriented samples face.
-    std::vector<double> vote(n, 0.0);
-    for (size_t i = 0; i < sample.size(); ++i) {
-        const size_t t = size_t(owner[i]);
-        vote[t] += normal[i].dot(tile_normal(vertices, tiles[t]));
-    }
-    std::vector<uint8_t> reversed(n, 0);
-    for (size_t t = 0; t < n; ++t) reversed[t] = vote[t] < 0.0;
-    return reverse(tiles, reversed);
+    return normal;
 }
 
 }  // namespace scanquad

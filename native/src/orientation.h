@@ -39,4 +39,11 @@ int64_t orient_tiles(const std::vector<Vec3>& vertices, std::vector<Quad>& tiles
 int64_t orient_tiles(const std::vector<Vec3f>& points, const KdTree& tree, const std::vector<Vec3>& vertices,
                      std::vector<Quad>& tiles, const OrientationOptions& options = {});
 
+//! The sample-level orientation on its own: unit normals of the #N `points` (least-variance
+//! direction of each point's options.normal_neighbors nearest; zero where degenerate), oriented
+//! consistently along the minimum spanning forest of their options.neighbors-nearest graph, each
+//! tree seeded by its point of greatest x + y + z turned towards (1, 1, 1). Deterministic for any
+//! thread count.
+std::vector<Vec3> oriented_normals(const std::vector<Vec3>& points, const OrientationOptions& options = {});
+
 }  // namespace scanquad

@@ -13,6 +13,7 @@
 #include "smoothing.h"
 #include "subdivision.h"
 #include "tiles.h"
+#include "untangle.h"
 
 #include <algorithm>
 #include <chrono>
@@ -181,7 +182,7 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     // Mesh optimisation (paper 5.2 and beyond), in the local frame of the samples.
     std::unique_ptr<SampleSurface> surface;
     std::vector<Box3> bounds;
-    if (options.reduce_singularities || options.smooth_iterations > 0 ||
+    if (options.reduce_singularities || options.untangle || options.smooth_iterations > 0 ||
         (options.subdivision_levels > 0 && options.project_subdivision)) {
         clock.begin("sample_index");
         surface = std::make_unique<SampleSurface>(local.points);
@@ -202,6 +203,18 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         if (s.reverted) report.warnings.push_back("the singularity reduction was undone: its result failed the mesh check");
         clock.end();
     }
+    const auto untangle_mesh = [&] {
+        UntangleOptions uo;
+        uo.threads = options.threads;
+        const UntangleStats u = untangle(mesh, *surface, uo, &progress);
+        report.untangled_regions += u.untangled;
+        report.folded_faces += u.folded_before;
+    };
+    if (options.untangle) {
+        clock.begin("untangle");
+        untangle_mesh();
+        clock.end();
+    }
     if (options.smooth_iterations > 0) {
         clock.begin("smoothing");
         SmoothingOptions so;
@@ -219,6 +232,9 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
             if (options.project_subdivision) {
                 for (int round = 0; round < 3; ++round)  // MLS projection converges in a few steps
                     report.subdivision_reverted += project_onto_samples(mesh, *surface, 1.0, &progress).reverted;
+                // Catmull-Clark and the projection fold some refined faces again (bunny: the share of
+                // inward quads 5.2% -> 5.0% with this second pass); untangled before the relaxation.
+                if (options.untangle) untangle_mesh();
                 // The projection can pinch the refined faces: they are relaxed on the scan as the base was
                 // (no leaf boxes at this level: the projection keeps them on the samples).
                 if (options.smooth_iterations > 0) {

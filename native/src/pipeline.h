@@ -21,6 +21,7 @@ struct Options {
     int subdivision_levels = 0;    //!< Catmull-Clark levels
     bool reduce_singularities = false;  //!< edge rotations / diagonal collapses before smoothing
     bool project_subdivision = true;    //!< project subdivided vertices onto the samples' local fit
+    bool untangle = false;         //!< re-embed folded regions fold-free (untangle.h) before smoothing
     double fill_weight_phi = 0.5;  //!< lambda_phi of equation 5
     double fill_weight_theta = 0.5;//!< lambda_theta of equation 5
     double fill_weight_size = 0.0; //!< size term beyond the paper (FillUpOptions::weight_size)
@@ -49,6 +50,8 @@ struct Report {
     int64_t fillup_unsupported = 0;     //!< fill-up quads far from every sample (data term on)
     int64_t singularity_rotations = 0, singularity_vertex_rotations = 0, singularity_collapses = 0, singularity_doublets = 0;
     int64_t tiles_reversed = 0;  //!< tiles turned by the orientation before interconnection
+    int64_t untangled_regions = 0;      //!< folded regions re-embedded fold-free (untangle.h)
+    int64_t folded_faces = 0;           //!< faces found folded before the untangling
     int64_t smoothing_reverted = 0;     //!< smoothing moves undone to keep faces from folding
     int64_t subdivision_reverted = 0;   //!< projections of refined vertices undone (folds)
     std::vector<std::pair<std::string, double>> seconds;  //!< per stage, in order, then "total"

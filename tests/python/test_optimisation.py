@@ -49,6 +49,8 @@ OPTIONS = {
     "quality": dict(scanquad.PRESETS["quality"], topology="sphere"),
     "detail": dict(scanquad.PRESETS["detail"], topology="sphere"),
     "everything": dict(rectify_iterations=2, reduce_singularities=True, smooth_iterations=3, subdivision_levels=1),
+    "untangle": dict(reduce_singularities=True, untangle=True, smooth_iterations=3),
+    "untangle subdiv1": dict(reduce_singularities=True, untangle=True, subdivision_levels=1),
 }
 
 
@@ -170,6 +172,8 @@ def test_presets():
     assert scanquad.PRESETS["quality"]["smooth_iterations"] > 0
     assert scanquad.PRESETS["quality"]["subdivision_levels"] == 1
     assert scanquad.PRESETS["detail"]["subdivision_levels"] == 0
+    assert scanquad.PRESETS["detail"]["untangle"] is True
+    assert not scanquad.PRESETS["raw"].get("untangle", False)
     pts = sphere(3000)
     raw = scanquad.quad_mesh(pts, target_faces=100, **scanquad.PRESETS["raw"])
     plain = scanquad.quad_mesh(pts, target_faces=100)
@@ -182,6 +186,7 @@ def test_presets():
     (dict(subdivision_levels=-1), "subdivision_levels"),
     (dict(reduce_singularities="yes"), "reduce_singularities"),
     (dict(project_subdivision=1), "project_subdivision"),
+    (dict(untangle="no"), "untangle"),
 ])
 def test_bad_options_raise_value_error(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -196,3 +201,15 @@ def test_mesh_quality_figures():
     assert r["bad_corner_share"] == 0 and r["reflex_share"] == 0
     assert r["valence_deviation"] == 8
     assert r["mean_distance"] == pytest.approx(0.25) and r["max_distance"] == pytest.approx(0.5)
+
+
+def test_untangle_reports_and_keeps_the_faces():
+    pts = _bunny()
+    plain = scanquad.quad_mesh(pts, target_faces=2000, reduce_singularities=True)
+    m = scanquad.quad_mesh(pts, target_faces=2000, reduce_singularities=True, untangle=True)
+    assert_guarantees(m)
+    opt = m.report["optimisation"]
+    assert opt["folded_faces"] > 0 and 0 < opt["untangled_regions"] <= opt["folded_faces"]
+    assert plain.report["optimisation"]["untangled_regions"] == 0
+    # Only vertex positions change: the same quads, the same face count.
+    assert np.array_equal(m.quads, plain.quads)

@@ -53,3 +53,22 @@ def test_real_models_have_few_inside_out_quads(model):
     # from one pair of edges, as the paper does.
     inward = bench_quality.inward_share((v, bench_quality.truth_normals(v, tris)), m.vertices, m.quads)
     assert inward < 0.10, inward
+
+
+@pytest.mark.parametrize("model", ["bunny00", "armadillo"])
+def test_untangle_lowers_the_inward_share(model):
+    if not os.path.exists(CGAL_DATA):
+        pytest.skip("libcgal-demo is not installed (%s missing)" % CGAL_DATA)
+    with tarfile.open(CGAL_DATA) as tar:
+        v, tris = bench_quality.read_off_mesh(tar.extractfile("data/meshes/%s.off" % model).read())
+    truth = (v, bench_quality.truth_normals(v, tris))
+    options = dict(scanquad.PRESETS["detail"])
+    before = scanquad.quad_mesh(v, target_faces=2000, **dict(options, untangle=False))
+    after = scanquad.quad_mesh(v, target_faces=2000, **dict(options, untangle=True))
+    check = scanquad.check_mesh(after.vertices, after.quads)
+    assert all(check[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward"))
+    assert np.array_equal(before.quads, after.quads)  # only vertex positions change
+    b = bench_quality.inward_share(truth, before.vertices, before.quads)
+    a = bench_quality.inward_share(truth, after.vertices, after.quads)
+    # bench_quality, detail preset (bundled bunny against bunny00; armadillo): 5.6% -> 4.9%, 5.6% -> 5.2%.
+    assert a < b, (b, a)

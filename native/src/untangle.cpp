@@ -1,0 +1,475 @@
+#include "untangle.h"
+
+#include "exceptions.h"
+#include "knn.h"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace scanquad {
+namespace {
+
+// Faces around each vertex (compressed) and the face across each edge of each quad (edge k runs
+// from corner k to corner k+1; -1 where the mesh is open or non-manifold there).
+struct FaceTopology {
+    std::vector<int64_t> start;
+    std::vector<int32_t> faces;
+    std::vector<std::array<int32_t, 4>> across;
+
+    explicit FaceTopology(const Mesh& m) {
+        const size_t nv = m.vertices.size(), nf = m.quads.size();
+        start.assign(nv + 1, 0);
+        for (const Quad& q : m.quads)
+            for (int32_t v : q) ++start[size_t(v) + 1];
+        for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+        faces.resize(size_t(start[nv]));
+        std::vector<int64_t> fill(start.begin(), start.end() - 1);
+        for (size_t f = 0; f < nf; ++f)
+            for (int32_t v : m.quads[f]) faces[size_t(fill[size_t(v)]++)] = int32_t(f);
+        across.assign(nf, {-1, -1, -1, -1});
+        for (size_t f = 0; f < nf; ++f)
+            for (int k = 0; k < 4; ++k) {
+                const int32_t a = m.quads[f][size_t(k)], b = m.quads[f][size_t((k + 1) % 4)];
+                for (int64_t j = start[size_t(b)]; j < start[size_t(b) + 1]; ++j) {
+                    const int32_t g = faces[size_t(j)];
+                    if (size_t(g) == f) continue;
+                    const Quad& o = m.quads[size_t(g)];
+                    for (int l = 0; l < 4; ++l)
+                        if (o[size_t(l)] == b && o[size_t((l + 1) % 4)] == a) across[f][size_t(k)] = g;
+                }
+            }
+    }
+};
+
+Vec3 area_normal(const std::vector<Vec3>& v, const Quad& q) {
+    return (v[size_t(q[2])] - v[size_t(q[0])]).cross(v[size_t(q[3])] - v[size_t(q[1])]);
+}
+
+Vec3 centre(const std::vector<Vec3>& v, const Quad& q) {
+    return 0.25 * (v[size_t(q[0])] + v[size_t(q[1])] + v[size_t(q[2])] + v[size_t(q[3])]);
+}
+
+// `set` (sorted face indices) grown by `rings` rings of faces sharing a vertex; sorted.
+std::vector<int32_t> grow(const Mesh& m, const FaceTopology& t, std::vector<int32_t> set, int rings,
+                          std::vector<uint8_t>& mark) {
+    for (int32_t f : set) mark[size_t(f)] = 1;
+    std::vector<int32_t> frontier = set;
+    for (int r = 0; r < rings && !frontier.empty(); ++r) {
+        std::vector<int32_t> next;
+        for (int32_t f : frontier)
+            for (int32_t v : m.quads[size_t(f)])
+                for (int64_t j = t.start[size_t(v)]; j < t.start[size_t(v) + 1]; ++j) {
+                    const int32_t g = t.faces[size_t(j)];
+                    if (!mark[size_t(g)]) mark[size_t(g)] = 1, next.push_back(g), set.push_back(g);
+                }
+        frontier.swap(next);
+    }
+    for (int32_t f : set) mark[size_t(f)] = 0;
+    std::sort(set.begin(), set.end());
+    return set;
+}
+
+// A region of faces, a disk: its faces (sorted), its interior vertices and its boundary loop.
+struct Region {
+    std::vector<int32_t> faces, interior, loop;
+};
+
+// Fills the holes of `faces` (pieces of the rest of the mesh, reached across edges, that stay
+// smaller than the region's size times 4 plus 16 faces) and checks that the result is a disk
+// whose boundary is one simple loop. Returns false when it is not.
+bool make_disk(const Mesh& m, const FaceTopology& t, std::vector<int32_t> faces, std::vector<uint8_t>& mark,
+               Region& out) {
+    const size_t nf = m.quads.size();
+    for (int32_t f : faces) mark[size_t(f)] = 1;
+    const size_t limit = 4 * faces.size() + 16;
+    std::vector<int32_t> added, piece, stack;
+    // Flood the rest of the mesh from every face next to the region (mark 2: this flood, 3: known
+    // to reach the outside, 1: the region and its holes).
+    const size_t base = faces.size();
+    std::vector<int32_t> visited;
+    for (size_t i = 0; i < base; ++i)
+        for (int32_t g : t.across[size_t(faces[i])]) {
+            if (g < 0 || mark[size_t(g)]) continue;
+            piece.assign(1, g);
+            stack.assign(1, g);
+            mark[size_t(g)] = 2;
+            bool outside = false;
+            while (!stack.empty() && !outside) {
+                const int32_t h = stack.back();
+                stack.pop_back();
+                for (int32_t n : t.across[size_t(h)]) {
+                    if (n < 0 || mark[size_t(n)] == 3) { outside = true; break; }
+                    if (mark[size_t(n)]) continue;
+                    mark[size_t(n)] = 2;
+                    piece.push_back(n);
+                    stack.push_back(n);
+                    if (piece.size() > limit) { outside = true; break; }
+                }
+            }
+            if (outside) {
+                for (int32_t h : piece) mark[size_t(h)] = 3, visited.push_back(h);  // known to be outside
+            } else {
+                for (int32_t h : piece) mark[size_t(h)] = 1, added.push_back(h);
+            }
+        }
+    faces.insert(faces.end(), added.begin(), added.end());
+    for (int32_t h : visited) mark[size_t(h)] = 0;
+    std::sort(faces.begin(), faces.end());
+    // Boundary: directed edges of region faces whose twin face is outside; one simple loop.
+    std::vector<std::pair<int32_t, int32_t>> boundary;
+    bool ok = faces.size() < nf;
+    for (int32_t f : faces)
+        for (int k = 0; k < 4 && ok; ++k) {
+            const int32_t g = t.across[size_t(f)][size_t(k)];
+            if (g < 0) ok = false;
+            else if (mark[size_t(g)] != 1)
+                boundary.emplace_back(m.quads[size_t(f)][size_t(k)], m.quads[size_t(f)][size_t((k + 1) % 4)]);
+        }
+    for (int32_t f : faces) mark[size_t(f)] = 0;
+    if (!ok || boundary.size() < 3) return false;
+    std::sort(boundary.begin(), boundary.end());
+    for (size_t i = 1; i < boundary.size(); ++i)
+        if (boundary[i].first == boundary[i - 1].first) return false;  // a pinched boundary vertex
+    // Follow the loop from its first edge: it must visit every boundary edge.
+    size_t steps = 0;
+    int32_t v = boundary[0].second;
+    out.loop.assign(1, boundary[0].first);
+    while (v != boundary[0].first && steps <= boundary.size()) {
+        auto it = std::lower_bound(boundary.begin(), boundary.end(), std::make_pair(v, INT32_MIN));
+        if (it == boundary.end() || it->first != v) return false;
+        out.loop.push_back(v);
+        v = it->second;
+        ++steps;
+    }
+    if (steps + 1 != boundary.size()) return false;
+    // A disk: V - E + F = 1.
+    std::vector<int32_t> verts;
+    std::vector<std::pair<int32_t, int32_t>> edges;
+    for (int32_t f : faces) {
+        const Quad& q = m.quads[size_t(f)];
+        for (int k = 0; k < 4; ++k) {
+            verts.push_back(q[size_t(k)]);
+            const int32_t a = q[size_t(k)], b = q[size_t((k + 1) % 4)];
+            edges.emplace_back(std::min(a, b), std::max(a, b));
+        }
+    }
+    std::sort(verts.begin(), verts.end());
+    verts.erase(std::unique(verts.begin(), verts.end()), verts.end());
+    std::sort(edges.begin(), edges.end());
+    edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+    if (int64_t(verts.size()) - int64_t(edges.size()) + int64_t(faces.size()) != 1) return false;
+    out.faces = std::move(faces);
+    out.interior.clear();
+    for (int32_t u : verts)
+        if (!std::binary_search(boundary.begin(), boundary.end(), std::make_pair(u, INT32_MIN),
+                                [](const auto& a, const auto& b) { return a.first < b.first; }))
+            out.interior.push_back(u);
+    return !out.interior.empty();
+}
+
+bool bad_face(const std::vector<Vec3>& v, const Quad& q, const Vec3& reference) {
+    const Vec3 n = quad_normal(v, q);
+    return n.isZero() || (!reference.isZero() && n.dot(reference) < 0.0) || min_corner_sine(v, q) < kBadCornerSine;
+}
+
+// Mean distance of `samples` (indices) to the region's faces, each split along its diagonal 0-2.
+double region_distance(const std::vector<Vec3f>& all, const std::vector<uint32_t>& samples, const Mesh& m,
+                       const std::vector<int32_t>& faces) {
+    if (samples.empty()) return 0.0;
+    const auto& v = m.vertices;
+    double sum = 0.0;
+    for (uint32_t s : samples) {
+        const Vec3 p = all[s].cast<double>();
+        double best = HUGE_VAL;
+        for (int32_t f : faces) {
+            const Quad& q = m.quads[size_t(f)];
+            best = std::min({best, point_triangle_distance(p, v[size_t(q[0])], v[size_t(q[1])], v[size_t(q[2])]),
+                             point_triangle_distance(p, v[size_t(q[0])], v[size_t(q[2])], v[size_t(q[3])])});
+        }
+        sum += best;
+    }
+    return sum / double(samples.size());
+}
+
+// Re-embeds the region's interior vertices; keeps them only if the region comes out better.
+bool reembed(Mesh& m, const Region& r, const SampleSurface& surface, const std::vector<Vec3>& reference,
+             const UntangleOptions& o, std::vector<int32_t>& local, UntangleStats& stats) {
+    // The plane of the region (least-variance direction of its vertices, turned like the faces'
+    // references). Tutte's embedding is fold-free in it when the projected boundary loop is convex;
+    // a loop that is not even simple and counter-clockwise is counted (the check on the samples
+    // below decides).
+    Vec3 mean = Vec3::Zero(), up = Vec3::Zero();
+    for (int32_t v : r.loop) mean += m.vertices[size_t(v)];
+    for (int32_t v : r.interior) mean += m.vertices[size_t(v)];
+    mean /= double(r.loop.size() + r.interior.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const auto* list : {&r.loop, &r.interior})
+        for (int32_t v : *list) cov += (m.vertices[size_t(v)] - mean) * (m.vertices[size_t(v)] - mean).transpose();
+    for (int32_t f : r.faces) up += reference[size_t(f)];
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    if (eig.info() != Eigen::Success) return ++stats.bad_boundary, false;
+    Vec3 normal = eig.eigenvectors().col(0);
+    if (normal.dot(up) < 0.0) normal = -normal;
+    const Vec3 t1 = eig.eigenvectors().col(2), t2 = normal.cross(t1);
+    auto flat = [&](const Vec3& p) { return Eigen::Vector2d((p - mean).dot(t1), (p - mean).dot(t2)); };
+    auto cross2 = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); };
+    {
+        const size_t nb = r.loop.size();
+        std::vector<Eigen::Vector2d> b(nb);
+        for (size_t i = 0; i < nb; ++i) b[i] = flat(m.vertices[size_t(r.loop[i])]);
+        double area = 0.0;
+        for (size_t i = 0; i < nb; ++i) area += cross2(b[i], b[(i + 1) % nb]);
+        bool simple = area > 0.0;
+        for (size_t i = 0; i < nb && simple; ++i)
+            for (size_t j = i + 2; j < nb && simple; ++j) {
+                if (i == 0 && j == nb - 1) continue;  // neighbours through the loop's start
+                const Eigen::Vector2d &p = b[i], &p2 = b[(i + 1) % nb], &q = b[j], &q2 = b[(j + 1) % nb];
+                const double d1 = cross2(p2 - p, q - p), d2 = cross2(p2 - p, q2 - p);
+                const double d3 = cross2(q2 - q, p - q), d4 = cross2(q2 - q, p2 - q);
+                if (((d1 > 0) != (d2 > 0)) && ((d3 > 0) != (d4 > 0))) simple = false;
+            }
+        if (!simple) ++stats.bad_boundary;
+    }
+    const size_t ni = r.interior.size();
+    for (size_t i = 0; i < ni; ++i) local[size_t(r.interior[i])] = int32_t(i);
+    std::vector<std::pair<int32_t, int32_t>> edges;
+    for (int32_t f : r.faces) {
+        const Quad& q = m.quads[size_t(f)];
+        for (int k = 0; k < 4; ++k) {
+            const int32_t a = q[size_t(k)], b = q[size_t((k + 1) % 4)];
+            edges.emplace_back(std::min(a, b), std::max(a, b));
+        }
+    }
+    std::sort(edges.begin(), edges.end());
+    edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+    // Uniform Laplacian of the interior with the boundary fixed at its place in 3D: tangentially
+    // this is Tutte's embedding of the boundary projected onto any plane, normally a membrane.
+    std::vector<Eigen::Triplet<double>> triplets;
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(Eigen::Index(ni), 3);
+    auto side = [&](int32_t a, int32_t b) {
+        const int32_t i = local[size_t(a)];
+        if (i < 0) return;
+        triplets.emplace_back(i, i, 1.0);
+        const int32_t j = local[size_t(b)];
+        if (j >= 0) triplets.emplace_back(i, j, -1.0);
+        else rhs.row(i) += m.vertices[size_t(b)].transpose();
+    };
+    for (const auto& [a, b] : edges) side(a, b), side(b, a);
+    const Eigen::Index n = Eigen::Index(ni);
+    Eigen::SparseMatrix<double> lap(n, n);
+    lap.setFromTriplets(triplets.begin(), triplets.end());
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(lap);
+    bool solved = solver.info() == Eigen::Success;
+    Eigen::MatrixXd x;
+    if (solved) {
+        x = solver.solve(rhs);
+        solved = solver.info() == Eigen::Success && x.allFinite();
+    }
+    if (!solved) {
+        for (int32_t v : r.interior) local[size_t(v)] = -1;
+        return ++stats.not_disk, false;
+    }
+
+    const std::vector<Vec3> old = m.vertices;
+    for (size_t i = 0; i < ni; ++i) m.vertices[size_t(r.interior[i])] = x.row(Eigen::Index(i)).transpose();
+    // Tutte's embedding seen in the plane: convex, counter-clockwise faces when the loop is convex.
+    // Counted only: a curved region may still come out fold-free once on the samples.
+    bool plane_folded = false;
+    for (int32_t f : r.faces) {
+        const Quad& q = m.quads[size_t(f)];
+        for (int k = 0; k < 4; ++k) {
+            const Eigen::Vector2d a = flat(m.vertices[size_t(q[size_t(k)])]);
+            plane_folded |= !(cross2(flat(m.vertices[size_t(q[size_t((k + 1) % 4)])]) - a,
+                                     flat(m.vertices[size_t(q[size_t((k + 3) % 4)])]) - a) > 0.0);
+        }
+    }
+    stats.plane_folded += plane_folded;
+    int64_t old_bad = 0;
+    for (int32_t f : r.faces) old_bad += bad_face(old, m.quads[size_t(f)], reference[size_t(f)]);
+    std::vector<uint32_t> near, idx;
+    for (int32_t f : r.faces) {
+        surface.nearest(centre(old, m.quads[size_t(f)]), 6, idx);
+        near.insert(near.end(), idx.begin(), idx.end());
+    }
+    auto onto_samples = [&](Vec3 p, int rounds) {
+        for (int round = 0; round < rounds; ++round) {
+            Vec3 q;
+            if (!surface.project(p, q) || !q.allFinite()) break;
+            p = q;
+        }
+        return p;
+    };
+    for (size_t i = 0; i < ni; ++i) m.vertices[size_t(r.interior[i])] = onto_samples(x.row(Eigen::Index(i)).transpose(), o.projection_rounds);
+    // Relaxed on the samples: each interior vertex to its neighbours' centroid, then onto the samples.
+    if (o.relax_rounds > 0) {
+        std::vector<std::vector<int32_t>> nbrs(ni);
+        for (const auto& [a, b] : edges) {
+            if (local[size_t(a)] >= 0) nbrs[size_t(local[size_t(a)])].push_back(b);
+            if (local[size_t(b)] >= 0) nbrs[size_t(local[size_t(b)])].push_back(a);
+        }
+        std::vector<Vec3> next(ni);
+        for (int round = 0; round < o.relax_rounds; ++round) {
+            for (size_t i = 0; i < ni; ++i) {
+                Vec3 c = Vec3::Zero();
+                for (int32_t j : nbrs[i]) c += m.vertices[size_t(j)];
+                next[i] = onto_samples(c / double(std::max<size_t>(1, nbrs[i].size())), 1);
+            }
+            for (size_t i = 0; i < ni; ++i) m.vertices[size_t(r.interior[i])] = next[i];
+        }
+    }
+    for (int32_t v : r.interior) local[size_t(v)] = -1;
+    bool ok = true;
+    int64_t new_bad = 0;
+    for (int32_t f : r.faces) {
+        const Quad& q = m.quads[size_t(f)];
+        const Vec3 n = quad_normal(m.vertices, q);
+        if (n.isZero() || (!reference[size_t(f)].isZero() && !(n.dot(reference[size_t(f)]) > 0.0))) {
+            ok = false;
+            ++stats.still_folded;
+            break;
+        }
+        new_bad += bad_face(m.vertices, q, reference[size_t(f)]);
+    }
+    if (ok && new_bad > old_bad) ok = false, ++stats.more_bad;
+    if (ok) {
+        for (int32_t f : r.faces) {
+            surface.nearest(centre(m.vertices, m.quads[size_t(f)]), 6, idx);
+            near.insert(near.end(), idx.begin(), idx.end());
+        }
+        std::sort(near.begin(), near.end());
+        near.erase(std::unique(near.begin(), near.end()), near.end());
+        Mesh before{old, {}};
+        before.quads.swap(m.quads);
+        const double d_old = region_distance(surface.samples(), near, before, r.faces);
+        m.quads.swap(before.quads);
+        const double d_new = region_distance(surface.samples(), near, m, r.faces);
+        ok = d_new <= d_old * (1.0 + o.distance_tolerance);
+        stats.farther += !ok;
+    }
+    if (!ok) m.vertices = old;
+    return ok;
+}
+
+}  // namespace
+
+std::vector<Vec3> reference_normals(const Mesh& mesh, const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
+                                    int neighbors) {
+    if (neighbors < 1) throw InvalidInput("reference_normals: neighbors must be at least 1");
+    if (points.size() != normals.size()) throw InvalidInput("reference_normals: one normal per point");
+    const size_t nf = mesh.quads.size();
+    std::vector<Vec3> out(nf, Vec3::Zero());
+    if (points.empty()) return out;
+    const NearestNeighbors index(points);
+    std::vector<uint32_t> idx;
+    std::vector<double> d2;
+    double agreement = 0.0;
+    for (size_t f = 0; f < nf; ++f) {
+        index.knn(centre(mesh.vertices, mesh.quads[f]), neighbors, idx, d2);
+        Vec3 sum = Vec3::Zero();
+        for (uint32_t i : idx) sum += normals[i];
+        const double len = sum.norm();
+        if (!(len > 0.0) || !std::isfinite(len)) continue;
+        out[f] = sum / len;
+        agreement += out[f].dot(area_normal(mesh.vertices, mesh.quads[f]));
+    }
+    if (agreement < 0.0)
+        for (Vec3& n : out) n = -n;
+    return out;
+}
+
+std::vector<uint8_t> folded_faces(const Mesh& mesh, const std::vector<Vec3>& reference) {
+    if (reference.size() != mesh.quads.size()) throw InvalidInput("folded_faces: one reference normal per face");
+    std::vector<uint8_t> folded(mesh.quads.size(), 0);
+    for (size_t f = 0; f < folded.size(); ++f) {
+        const Vec3 n = quad_normal(mesh.vertices, mesh.quads[f]);
+        folded[f] = !reference[f].isZero() && !n.isZero() && n.dot(reference[f]) < 0.0;
+    }
+    return folded;
+}
+
+UntangleStats untangle(Mesh& mesh, const SampleSurface& surface, const UntangleOptions& options, Progress* progress) {
+    if (options.reference_neighbors < 1 || options.grow_rings < 0 || options.retry_grow_rings < 0 ||
+        options.projection_rounds < 0 || !(options.distance_tolerance >= 0.0) || !(options.max_region_share > 0.0))
+        throw InvalidInput("untangle: ring counts, rounds and tolerances must not be negative");
+    UntangleStats stats;
+    const size_t nf = mesh.quads.size();
+    if (nf < 6) return stats;
+    // Oriented normals of (an even subsample of) the samples.
+    const std::vector<Vec3f>& all = surface.samples();
+    const size_t stride = options.max_samples > 0 ? std::max<size_t>(1, (all.size() + size_t(options.max_samples) - 1) / size_t(options.max_samples)) : 1;
+    std::vector<Vec3> points;
+    points.reserve(all.size() / stride + 1);
+    for (size_t i = 0; i < all.size(); i += stride) points.push_back(all[i].cast<double>());
+    OrientationOptions oo;
+    oo.threads = options.threads;
+    const std::vector<Vec3> normals = oriented_normals(points, oo);
+    const std::vector<Vec3> reference = reference_normals(mesh, points, normals, options.reference_neighbors);
+    std::vector<uint8_t> folded = folded_faces(mesh, reference);
+    for (uint8_t f : folded) stats.folded_before += f;
+    if (stats.folded_before == 0) return stats;
+    const FaceTopology t(mesh);
+    std::vector<uint8_t> mark(nf, 0);
+    std::vector<int32_t> local(mesh.vertices.size(), -1);
+    const size_t max_faces = std::max<size_t>(4, size_t(options.max_region_share * double(nf)));
+
+    // Connected components (across edges) of the folded faces grown by grow_rings.
+    std::vector<int32_t> seeds;
+    for (size_t f = 0; f < nf; ++f)
+        if (folded[f]) seeds.push_back(int32_t(f));
+    const std::vector<int32_t> grown = grow(mesh, t, seeds, options.grow_rings, mark);
+    std::vector<uint8_t> in_grown(nf, 0), done(nf, 0);
+    for (int32_t f : grown) in_grown[size_t(f)] = 1;
+    std::vector<std::vector<int32_t>> components;
+    for (int32_t f : grown) {
+        if (done[size_t(f)]) continue;
+        std::vector<int32_t> comp{f}, stack{f};
+        done[size_t(f)] = 1;
+        while (!stack.empty()) {
+            const int32_t h = stack.back();
+            stack.pop_back();
+            for (int32_t g : t.across[size_t(h)])
+                if (g >= 0 && in_grown[size_t(g)] && !done[size_t(g)]) done[size_t(g)] = 1, comp.push_back(g), stack.push_back(g);
+        }
+        std::sort(comp.begin(), comp.end());
+        components.push_back(std::move(comp));
+    }
+    stats.regions = int64_t(components.size());
+    // Each region is tried as it is, then grown ring by ring (from its faces still folded) up to
+    // retry_grow_rings: a pleat's boundary loop is simple in the region's plane only once the
+    // region reaches past the part of the surface the pleat overlaps.
+    for (size_t c = 0; c < components.size(); ++c) {
+        for (int rings = options.grow_rings; rings <= std::max(options.grow_rings, options.retry_grow_rings); ++rings) {
+            std::vector<int32_t> faces;
+            if (rings == options.grow_rings) {
+                faces = components[c];
+            } else {
+                std::vector<int32_t> still;
+                for (int32_t f : components[c])
+                    if (!reference[size_t(f)].isZero() &&
+                        quad_normal(mesh.vertices, mesh.quads[size_t(f)]).dot(reference[size_t(f)]) < 0.0)
+                        still.push_back(f);
+                if (still.empty()) break;
+                faces = grow(mesh, t, still, rings, mark);
+            }
+            Region r;
+            if (!(faces.size() <= max_faces && make_disk(mesh, t, faces, mark, r) && r.faces.size() <= max_faces)) {
+                ++stats.not_disk;
+                continue;
+            }
+            if (reembed(mesh, r, surface, reference, options, local, stats)) {
+                ++stats.untangled;
+                break;
+            }
+        }
+        if (progress) progress->update(double(c + 1) / double(components.size()));
+    }
+    folded = folded_faces(mesh, reference);
+    for (uint8_t f : folded) stats.folded_after += f;
+    return stats;
+}
+
+}  // namespace scanquad

@@ -1,0 +1,68 @@
+#pragma once
+// Untangling (beyond the paper): the interconnection and the fill-up can leave folded regions,
+// connected sets of faces whose normal points against the surface's (a pleat where the mesh
+// doubles back; it stays closed and consistently oriented, but is geometrically folded). The
+// smoothing cannot undo them, since it refuses moves that flip a face. This stage finds them and
+// re-embeds each one fold-free with its topology unchanged: the boundary of the region stays
+// where it is and the interior vertices take their Tutte (uniform Laplacian) positions, then go
+// back onto the samples. Every guarantee of the mesh (closed, manifold, oriented, quads only,
+// genus, face count) holds by construction.
+#include "orientation.h"
+#include "progress.h"
+#include "smoothing.h"
+#include "types.h"
+
+namespace scanquad {
+
+struct UntangleOptions {
+    int reference_neighbors = 8; //!< oriented samples nearest to a face's centre that give its side
+    int64_t max_samples = 200000;//!< samples oriented at most (an even subsample of more)
+    int threads = 1;             //!< threads of the samples' orientation (0: all cores); same result for any count
+    int grow_rings = 1;          //!< rings of faces around a folded component that are re-embedded with it
+    int retry_grow_rings = 5;    //!< a rejected region is tried again grown ring by ring, up to this many rings
+    int projection_rounds = 3;   //!< rounds of projection of the re-embedded vertices onto the samples
+    int relax_rounds = 5;        //!< then rounds of relaxation on the samples (neighbours' centroid, projected)
+    double distance_tolerance = 0.05;  //!< the region's samples' mean distance may grow by this fraction
+    double max_region_share = 0.25;    //!< regions with more of the mesh's faces than this are left alone
+};
+
+struct UntangleStats {
+    int64_t folded_before = 0;   //!< faces found folded before the stage
+    int64_t folded_after = 0;    //!< and after it
+    int64_t regions = 0;         //!< folded regions found (connected, grown)
+    int64_t untangled = 0;       //!< regions re-embedded
+    // Why tries were rejected (a region rejected once is tried again, grown, and counts twice):
+    int64_t not_disk = 0;        //!< the region was no disk, too large, or had no interior vertex
+    int64_t bad_boundary = 0;    //!< (tried anyway) the boundary loop, seen in the region's plane, was not simple and counter-clockwise
+    int64_t plane_folded = 0;    //!< (tried anyway) Tutte's embedding folded in the plane (the loop was far from convex)
+    int64_t still_folded = 0;    //!< a face of the re-embedded region disagreed with its reference
+    int64_t more_bad = 0;        //!< the region came out with more bad faces
+    int64_t farther = 0;         //!< the region's samples came out farther from it
+};
+
+//! Reference normals of the #F faces of the closed quad mesh, without ground truth: the #N
+//! `points` carry consistently oriented `normals` (orientation.h, oriented_normals); a face's
+//! reference is the unit sum of the normals of the `neighbors` points nearest to its centre. The
+//! samples' orientation has one sign per piece, so all references are turned to the side most
+//! faces agree with (area-weighted). Zero where the sum vanishes.
+std::vector<Vec3> reference_normals(const Mesh& mesh, const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
+                                    int neighbors = 8);
+
+//! Faces (#F flags) whose normal (quad_normal) points against their reference normal.
+std::vector<uint8_t> folded_faces(const Mesh& mesh, const std::vector<Vec3>& reference);
+
+//! Finds the folded faces, groups them into connected regions grown by options.grow_rings rings
+//! (holes filled, so each is a disk of faces whose boundary loop is made of good faces' edges) and
+//! re-embeds each region's interior vertices: Tutte's embedding (uniform Laplacian) with the
+//! boundary loop fixed in 3D, options.projection_rounds projections onto `surface`, then
+//! options.relax_rounds rounds of relaxation on it. The reference normals come from the samples'
+//! own orientation (oriented_normals, reference_normals). A region's new positions are kept only if
+//! every face of the region then agrees with its reference normal, the region has no more bad
+//! faces (folded or with a corner below kBadCornerSine) than before, and its nearby samples' mean
+//! distance to it grows by at most options.distance_tolerance; otherwise the region is tried again
+//! grown ring by ring up to options.retry_grow_rings, then left as it was. Only vertex positions
+//! change. Deterministic for any thread count. Throws InvalidInput for negative options.
+UntangleStats untangle(Mesh& mesh, const SampleSurface& surface, const UntangleOptions& options = {},
+                       Progress* progress = nullptr);
+
+}  // namespace scanquad
