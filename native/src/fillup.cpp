@@ -200,7 +200,8 @@ private:
     Vec3 centre(const Quad& q) const { return 0.25 * (pos(q[0]) + pos(q[1]) + pos(q[2]) + pos(q[3])); }
 
     // The quad closing the triple centred on open half-edge h, or a negative cost if not allowed.
-    double evaluate(int32_t h, int level, bool* unsupported = nullptr) const {
+    // `shape` (when given) receives the paper's objective alone, without the size and data terms.
+    double evaluate(int32_t h, int level, bool* unsupported = nullptr, double* shape = nullptr) const {
         if (!alive_[size_t(h)] || loop_size_[size_t(loop_[size_t(h)])] < 6) return -1.0;
         const int32_t l = prev_[size_t(h)], r = next_[size_t(h)];
         const int32_t p0 = from_[size_t(l)], p1 = from_[size_t(h)], p2 = from_[size_t(r)], p3 = to(r);
@@ -213,6 +214,7 @@ private:
         if (on_boundary_[size_t(p1)] != 1 || on_boundary_[size_t(p2)] != 1) return -1.0;
         if (edges_.count(edge_key(p0, p3))) return -1.0;  // the new edge would be a third face's
         double cost = fillup_objective(pos(p0), pos(p1), pos(p2), pos(p3), options_);
+        if (shape) *shape = cost;
         if (options_.weight_size > 0.0)
             cost += options_.weight_size * std::max(0.0, (pos(p0) - pos(p3)).norm() / mean_edge_ - 1.0);
         if (samples_) {
@@ -314,14 +316,17 @@ private:
             queue_.pop();
             if (!alive_[size_t(e.h)] || stamp_[size_t(e.h)] != e.stamp) continue;  // lazy invalidation
             bool unsupported = false;
-            const double cost = evaluate(e.h, level, &unsupported);
+            double shape = 0.0;
+            const double cost = evaluate(e.h, level, &unsupported, &shape);
             if (cost < 0.0) continue;  // an edge appeared since it was queued
             if (bridges_ && options_.bridge_meet > 0.0 && merges_left() && meeting_bridge(e.h, level)) {
                 // The quad would run into another loop: the two were joined instead.
                 queue_.push(e);
                 continue;
             }
-            if ((unsupported || cost > options_.bridge_trigger) && bridges_ &&
+            // Triggered by the shape alone: the size term marks wide quads, not a missing handle, and
+            // searching at each of them took the quality preset's fill-up from 0.1 s to 7.9 s at 1.4M points.
+            if ((unsupported || shape > options_.bridge_trigger) && bridges_ &&
                 stats_.quads_added >= next_bridge_search_) {
                 // Out of well-formed, data-supported quads: a handle (or a second loop) may be missing.
                 // Merging two loops adds a handle: only where the data leave no supported quad.

@@ -44,7 +44,7 @@ struct FillUpOptions {
     bool merge_on_cost = false;   //!< merges at every bridge search, not only when no supported quad is left
     double bridge_max_gap = 2.5;  //!< bridged edges' midpoints at most this many local leaf sizes apart
     double bridge_min_facing = 0.5;  //!< cosine: each edge's normal towards the other edge
-    double bridge_trigger = 0.5;  //!< bridges are sought when the best quad costs more (or is unsupported)
+    double bridge_trigger = 0.5;  //!< bridges are sought when the best quad's shape (the paper's objective) costs more, or it is unsupported
     double bridge_clearance = 0.6;  //!< no face centre this many local leaf sizes from a bridge's centre
     double bridge_support_ratio = 0.5;  //!< a bridge's centre and new edges' midpoints this close to samples
     //! The cosine between a bridge's normal and the normals of both bridged edges' faces
