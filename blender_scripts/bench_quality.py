@@ -10,7 +10,9 @@ and max distance from the samples to the surface (in thousandths of the cloud's 
 diagonal), and seconds (the run's total, and what the option adds to the raw run).
 
     PYTHONPATH=addon /usr/bin/python3 blender_scripts/bench_quality.py [--deb PATH] [--markdown]
-        [--clouds bunny,kitten,hippo,armadillo] [--repeat N]
+        [--clouds bunny,kitten,hippo,armadillo] [--repeat N] [--sweep]
+
+--sweep: instead, the quality and detail presets at half, once and twice each cloud's face count.
 
 The CGAL clouds come from, in order: --deb, /var/cache/apt/archives/libcgal-demo_*.deb, the
 installed package's /usr/share/doc/libcgal-dev/data.tar.gz, or `apt-get download libcgal-demo`
@@ -231,15 +233,48 @@ def measure(points, faces, options, repeat, truth=None):
     }
 
 
+def sweep(clouds, truths, repeat):
+    """The quality and detail presets at 1/2, 1 and 2 times FACES: one Markdown row per run, then
+    the range and mean of each column and how many runs reach 92% valence 4."""
+    print("| cloud | faces | preset | valence 4 | bad corners | inward | mean dist | seconds |")
+    print("|---|---:|---|---:|---:|---:|---:|---:|")
+    failed = False
+    figures = {"quality": [], "detail": []}
+    for name, points in clouds.items():
+        for scale in (0.5, 1.0, 2.0):
+            faces = int(FACES.get(name, 2000) * scale)
+            for preset in figures:
+                r = measure(points, faces, dict(scanquad.PRESETS[preset]), repeat, truths.get(name))
+                failed |= not r["ok"]
+                figures[preset].append(r)
+                inward = "-" if r["inward"] is None else "%.1f%%" % (100 * r["inward"])
+                print("| %s | %d | %s | %.1f%% | %.1f%% | %s | %.3f | %.2f |%s" % (
+                    name, r["faces"], preset, 100 * r["v4"], 100 * r["bad"], inward, r["mean"], r["seconds"],
+                    "" if r["ok"] else " GUARANTEE FAILED"))
+                sys.stdout.flush()
+    print()
+    for preset, rows in figures.items():
+        v4 = [100 * r["v4"] for r in rows]
+        bad = [100 * r["bad"] for r in rows]
+        print("%s: %d runs; valence 4 %.1f-%.1f%% (mean %.1f%%), %d reach 92%%; bad corners %.1f-%.1f%% (mean %.2f%%)"
+              % (preset, len(rows), min(v4), max(v4), sum(v4) / len(v4), sum(v >= 92.0 for v in v4),
+                 min(bad), max(bad), sum(bad) / len(bad)))
+    return 1 if failed else 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--deb", help="path of libcgal-demo_*.deb")
     parser.add_argument("--clouds", default="bunny,kitten,hippo,armadillo")
     parser.add_argument("--repeat", type=int, default=1, help="runs per figure; the fastest is kept")
     parser.add_argument("--markdown", action="store_true", help="print Markdown tables")
+    parser.add_argument("--sweep", action="store_true",
+                        help="instead: the presets at half, once and twice each cloud's face count")
     args = parser.parse_args(argv)
     clouds = load_clouds([c for c in args.clouds.split(",") if c], args.deb)
     truths = load_truths(list(clouds), args.deb)
+    if args.sweep:
+        return sweep(clouds, truths, args.repeat)
     for preset in ("detail", "quality"):
         print("# %s preset: %r" % (preset, scanquad.PRESETS[preset]))
     failed = False
