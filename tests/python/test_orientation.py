@@ -39,12 +39,17 @@ def test_noisy_sphere_has_no_inside_out_region(noise, faces):
     assert inward.mean() < 0.05, inward.mean()
 
 
-@pytest.mark.parametrize("model", ["bunny00", "armadillo"])
-def test_real_models_have_few_inside_out_quads(model):
+def _cgal_model(model):
+    """(vertices, triangles) of one of CGAL's closed meshes; skips when libcgal-demo is missing."""
     if not os.path.exists(CGAL_DATA):
         pytest.skip("libcgal-demo is not installed (%s missing)" % CGAL_DATA)
     with tarfile.open(CGAL_DATA) as tar:
-        v, tris = bench_quality.read_off_mesh(tar.extractfile("data/meshes/%s.off" % model).read())
+        return bench_quality.read_off_mesh(tar.extractfile("data/meshes/%s.off" % model).read())
+
+
+@pytest.mark.parametrize("model", ["bunny00", "armadillo"])
+def test_real_models_have_few_inside_out_quads(model):
+    v, tris = _cgal_model(model)
     m = scanquad.quad_mesh(v, target_faces=2000)  # the mesh's vertices as a bare point cloud
     assert_guarantees(m)
     # The benchmark's measure (docs/benchmarks.md, "Mesh optimisation"): of the quads within a
@@ -57,10 +62,7 @@ def test_real_models_have_few_inside_out_quads(model):
 
 @pytest.mark.parametrize("model", ["bunny00", "armadillo"])
 def test_untangle_lowers_the_inward_share(model):
-    if not os.path.exists(CGAL_DATA):
-        pytest.skip("libcgal-demo is not installed (%s missing)" % CGAL_DATA)
-    with tarfile.open(CGAL_DATA) as tar:
-        v, tris = bench_quality.read_off_mesh(tar.extractfile("data/meshes/%s.off" % model).read())
+    v, tris = _cgal_model(model)
     truth = (v, bench_quality.truth_normals(v, tris))
     options = dict(scanquad.PRESETS["detail"])
     before = scanquad.quad_mesh(v, target_faces=2000, **dict(options, untangle=False))
