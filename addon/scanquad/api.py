@@ -26,6 +26,7 @@ PRESETS = {
         "subdivision_levels": 0,
         "fill_size_weight": 0.0,
         "reduce_singularities": False,
+        "untangle": False,
     },
     # What we recommend to artists (docs/benchmarks.md, "Mesh optimisation"): a quarter of the faces
     # optimised, then one Catmull-Clark level projected onto the scan and relaxed again, so three
@@ -40,6 +41,7 @@ PRESETS = {
         "project_subdivision": True,
         "fill_size_weight": 0.5,
         "reduce_singularities": True,
+        "untangle": True,
     },
     # The same optimisation at the full face count, without subdivision: closest to the scan.
     "detail": {

@@ -2,6 +2,9 @@
 keeps vertices near their samples and never increases their mean distance; subdivision multiplies
 the faces by exactly 4^levels; presets; validation."""
 
+import os
+import sys
+
 import numpy as np
 import pytest
 
@@ -20,6 +23,9 @@ from sq_helpers import (  # noqa: F401  (sq_helpers puts addon/ on sys.path)
 
 import scanquad  # noqa: E402
 from scanquad import api  # noqa: E402
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "blender_scripts"))
+import topology_clouds  # noqa: E402
 
 
 def _bunny():
@@ -165,6 +171,20 @@ def test_large_cloud_with_the_quality_preset():
     assert_guarantees(m)
 
 
+def test_untangle_leaves_fewer_bad_corners_on_a_torus_with_the_quality_preset():
+    # Measured at 3000 faces: 13 quads with a bad corner without it, 7 with it; mean distance lower.
+    pts, genus, _ = topology_clouds.torus()
+    runs = {}
+    for flag in (False, True):
+        m = scanquad.quad_mesh(pts, target_faces=3000, **dict(scanquad.PRESETS["quality"], untangle=flag))
+        c = scanquad.check_mesh(m.vertices, m.quads)
+        assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
+        assert c["genus"] == genus and c["components"] == 1 and len(m.quads) == 3000, c
+        runs[flag] = api.mesh_quality(pts, m.vertices, m.quads)
+    assert runs[True]["bad_corner_share"] < runs[False]["bad_corner_share"]
+    assert runs[True]["mean_distance"] <= runs[False]["mean_distance"]
+
+
 def test_presets():
     assert {"raw", "quality", "detail"} <= set(scanquad.PRESETS)
     assert scanquad.PRESETS["raw"]["reduce_singularities"] is False
@@ -173,7 +193,8 @@ def test_presets():
     assert scanquad.PRESETS["quality"]["subdivision_levels"] == 1
     assert scanquad.PRESETS["detail"]["subdivision_levels"] == 0
     assert scanquad.PRESETS["detail"]["untangle"] is True
-    assert not scanquad.PRESETS["raw"].get("untangle", False)
+    assert scanquad.PRESETS["quality"]["untangle"] is True
+    assert scanquad.PRESETS["raw"]["untangle"] is False
     pts = sphere(3000)
     raw = scanquad.quad_mesh(pts, target_faces=100, **scanquad.PRESETS["raw"])
     plain = scanquad.quad_mesh(pts, target_faces=100)
