@@ -68,6 +68,8 @@ add_library(scanquad_core STATIC
   native/src/subdivision.cpp
   native/src/point_io.cpp)
 target_include_directories(scanquad_core PUBLIC native/src)
+# Eigen and the standard headers every stage uses, compiled once (they dominate the build time).
+target_precompile_headers(scanquad_core PRIVATE <Eigen/Dense> <algorithm> <cmath> <cstdint> <vector>)
 target_link_libraries(scanquad_core PUBLIC Eigen3::Eigen PRIVATE nanoflann::nanoflann OpenSubdiv::osdCPU)
 target_compile_options(scanquad_core PRIVATE ${SCANQUAD_WARNINGS})
 
@@ -107,6 +109,7 @@ if(SCANQUAD_TESTS)
     add_executable(scanquad_tests ${SCANQUAD_TEST_SOURCES})
     target_link_libraries(scanquad_tests PRIVATE scanquad_core GTest::gtest GTest::gtest_main)
     target_compile_options(scanquad_tests PRIVATE ${SCANQUAD_WARNINGS})
+    target_precompile_headers(scanquad_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <algorithm> <cmath> <vector>)
     include(GoogleTest)
     gtest_discover_tests(scanquad_tests DISCOVERY_TIMEOUT 60)
   endif()

@@ -2,7 +2,7 @@
 # Sanitizer and fuzzing stages of tests/run_all.sh (docs/robustness.md). Each subcommand builds what
 # it needs in its own build folder (never build/, never addon/scanquad/_native*.so).
 #
-#   bash native/fuzz/sanitize.sh asan          ASan+UBSan build (g++, -O1 -g) in build-asan/, then ctest
+#   bash native/fuzz/sanitize.sh asan          ASan+UBSan build (g++, -O1 -g1) in build-asan/, then ctest
 #   bash native/fuzz/sanitize.sh asan-pytest   a representative part of the Python tests (see
 #                                              ASAN_PYTEST_FILES) against build-asan's module,
 #                                              with libasan preloaded
@@ -54,8 +54,9 @@ configure_build() {
 asan_module_dir() { printf '%s\n' "$ROOT/build-asan/python/scanquad"; }
 
 build_asan() {
+    # -g1: line tables only, so the reports name file and line (full -g made the build 13% slower).
     configure_build "$ROOT/build-asan" -- -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-        "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g" -DSCANQUAD_SANITIZE=address,undefined \
+        "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1" -DSCANQUAD_SANITIZE=address,undefined \
         -DSCANQUAD_MODULE_DIR="$(asan_module_dir)" || return 1
     # The package's .py files next to the sanitized module: copies, refreshed on every run (links
     # would let a copy into this folder overwrite the sources).
