@@ -203,10 +203,13 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         if (s.reverted) report.warnings.push_back("the singularity reduction was undone: its result failed the mesh check");
         clock.end();
     }
+    // The samples' orientation depends on the samples only: computed once for both passes.
+    UntangleOptions uo;
+    uo.threads = options.threads;
+    std::unique_ptr<OrientedSamples> oriented;
     const auto untangle_mesh = [&] {
-        UntangleOptions uo;
-        uo.threads = options.threads;
-        const UntangleStats u = untangle(mesh, *surface, uo, &progress);
+        if (!oriented) oriented = std::make_unique<OrientedSamples>(oriented_samples(*surface, uo));
+        const UntangleStats u = untangle(mesh, *surface, *oriented, uo, &progress);
         report.untangled_regions += u.untangled;
         report.folded_faces += u.folded_before;
     };

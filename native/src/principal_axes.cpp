@@ -79,47 +79,6 @@ int nearest_column(const Eigen::Matrix3d& frame, const Vec3& v) {
     return best;
 }
 
-}  // namespace
-
-Eigen::Matrix3d follow_principal_axes(const PrincipalAxes& pa, const Eigen::Matrix3d& inherited, double distinct_ratio) {
-    if (!pa.ok) return inherited;
-    const Vec3& var = pa.variances;  // decreasing
-    const double tiny = 1e-300;
-    const double gap_top = std::log((var[0] + tiny) / (var[1] + tiny));
-    const double gap_low = std::log((var[1] + tiny) / (var[2] + tiny));
-    const double need = std::log(distinct_ratio);
-    if (std::max(gap_top, gap_low) < need) return inherited;  // isotropic: nothing to follow
-    // The most distinct direction first: the long axis (line-like) or the normal (flat).
-    const int lead = gap_top >= gap_low ? 0 : 2;
-    const int rest = lead == 0 ? 1 : 0;  // one of the other two principal directions
-    const double other_gap = lead == 0 ? gap_low : gap_top;
-    Vec3 v = pa.axes.col(lead);
-    const int k = nearest_column(inherited, v);
-    if (v.dot(inherited.col(k)) < 0.0) v = -v;
-    Eigen::Matrix3d frame = rotation_between(inherited.col(k), v) * inherited;
-    frame.col(k) = v;
-    if (other_gap >= need) {
-        // Turn about v so that the nearer of the two other columns lands on a principal direction.
-        Vec3 w = pa.axes.col(rest);
-        w = (w - w.dot(v) * v).normalized();
-        const int j0 = (k + 1) % 3, j1 = (k + 2) % 3;
-        const int j = std::abs(frame.col(j0).dot(w)) >= std::abs(frame.col(j1).dot(w)) ? j0 : j1;
-        if (w.dot(frame.col(j)) < 0.0) w = -w;
-        frame = rotation_between(frame.col(j), w) * frame;
-        frame.col(k) = v;
-        frame.col(j) = w;
-    }
-    // Re-orthonormalise (a rotation, columns in the inherited order).
-    const Vec3 c0 = frame.col(0).normalized();
-    const Vec3 c1 = (frame.col(1) - frame.col(1).dot(c0) * c0).normalized();
-    frame.col(0) = c0;
-    frame.col(1) = c1;
-    frame.col(2) = c0.cross(c1);
-    return frame.allFinite() ? frame : inherited;
-}
-
-namespace {
-
 // `frame` turned by the smallest rotation taking its column nearest to the line of `v` onto it
 // (sign kept); returns that column's index.
 int turn_onto(Eigen::Matrix3d& frame, Vec3 v) {
@@ -155,6 +114,26 @@ Eigen::Matrix3d orthonormalised(Eigen::Matrix3d frame) {
 }
 
 }  // namespace
+
+Eigen::Matrix3d follow_principal_axes(const PrincipalAxes& pa, const Eigen::Matrix3d& inherited, double distinct_ratio) {
+    if (!pa.ok) return inherited;
+    const Vec3& var = pa.variances;  // decreasing
+    const double tiny = 1e-300;
+    const double gap_top = std::log((var[0] + tiny) / (var[1] + tiny));
+    const double gap_low = std::log((var[1] + tiny) / (var[2] + tiny));
+    const double need = std::log(distinct_ratio);
+    if (std::max(gap_top, gap_low) < need) return inherited;  // isotropic: nothing to follow
+    // The most distinct direction first: the long axis (line-like) or the normal (flat).
+    const int lead = gap_top >= gap_low ? 0 : 2;
+    const int rest = lead == 0 ? 1 : 0;  // one of the other two principal directions
+    const double other_gap = lead == 0 ? gap_low : gap_top;
+    Eigen::Matrix3d frame = inherited;
+    const int k = turn_onto(frame, pa.axes.col(lead));
+    // Then about it, so that the nearer of the two other columns lands on a principal direction.
+    if (other_gap >= need) turn_about(frame, k, pa.axes.col(rest));
+    frame = orthonormalised(frame);  // a rotation, columns in the inherited order
+    return frame.allFinite() ? frame : inherited;
+}
 
 Eigen::Matrix3d follow_feature_axes(const PrincipalAxes& pa, const Eigen::Matrix3d& normal_tensor,
                                     const Eigen::Matrix3d& inherited, double distinct_ratio, double feature_ratio) {

@@ -391,23 +391,42 @@ std::vector<uint8_t> folded_faces(const Mesh& mesh, const std::vector<Vec3>& ref
     return folded;
 }
 
-UntangleStats untangle(Mesh& mesh, const SampleSurface& surface, const UntangleOptions& options, Progress* progress) {
+OrientedSamples oriented_samples(const SampleSurface& surface, const UntangleOptions& options) {
+    OrientedSamples out;
+    const std::vector<Vec3f>& all = surface.samples();
+    const size_t stride = options.max_samples > 0 ? std::max<size_t>(1, (all.size() + size_t(options.max_samples) - 1) / size_t(options.max_samples)) : 1;
+    out.points.reserve(all.size() / stride + 1);
+    for (size_t i = 0; i < all.size(); i += stride) out.points.push_back(all[i].cast<double>());
+    OrientationOptions oo;
+    oo.threads = options.threads;
+    out.normals = oriented_normals(out.points, oo);
+    return out;
+}
+
+namespace {
+
+void check_options(const UntangleOptions& options) {
     if (options.reference_neighbors < 1 || options.grow_rings < 0 || options.retry_grow_rings < 0 ||
         options.projection_rounds < 0 || !(options.distance_tolerance >= 0.0) || !(options.max_region_share > 0.0))
         throw InvalidInput("untangle: ring counts, rounds and tolerances must not be negative");
+}
+
+}  // namespace
+
+UntangleStats untangle(Mesh& mesh, const SampleSurface& surface, const UntangleOptions& options, Progress* progress) {
+    check_options(options);
+    if (mesh.quads.size() < 6) return {};
+    return untangle(mesh, surface, oriented_samples(surface, options), options, progress);
+}
+
+UntangleStats untangle(Mesh& mesh, const SampleSurface& surface, const OrientedSamples& oriented,
+                       const UntangleOptions& options, Progress* progress) {
+    check_options(options);
     UntangleStats stats;
     const size_t nf = mesh.quads.size();
     if (nf < 6) return stats;
-    // Oriented normals of (an even subsample of) the samples.
-    const std::vector<Vec3f>& all = surface.samples();
-    const size_t stride = options.max_samples > 0 ? std::max<size_t>(1, (all.size() + size_t(options.max_samples) - 1) / size_t(options.max_samples)) : 1;
-    std::vector<Vec3> points;
-    points.reserve(all.size() / stride + 1);
-    for (size_t i = 0; i < all.size(); i += stride) points.push_back(all[i].cast<double>());
-    OrientationOptions oo;
-    oo.threads = options.threads;
-    const std::vector<Vec3> normals = oriented_normals(points, oo);
-    const std::vector<Vec3> reference = reference_normals(mesh, points, normals, options.reference_neighbors);
+    const std::vector<Vec3> reference =
+        reference_normals(mesh, oriented.points, oriented.normals, options.reference_neighbors);
     std::vector<uint8_t> folded = folded_faces(mesh, reference);
     for (uint8_t f : folded) stats.folded_before += f;
     if (stats.folded_before == 0) return stats;

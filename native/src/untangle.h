@@ -48,6 +48,14 @@ struct UntangleStats {
 std::vector<Vec3> reference_normals(const Mesh& mesh, const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
                                     int neighbors = 8);
 
+//! An even subsample (at most options.max_samples) of the samples of `surface` with their
+//! consistently oriented normals (oriented_normals): what folded faces are judged against. It
+//! depends on the samples only, so one serves every untangling of a run.
+struct OrientedSamples {
+    std::vector<Vec3> points, normals;
+};
+OrientedSamples oriented_samples(const SampleSurface& surface, const UntangleOptions& options = {});
+
 //! Faces (#F flags) whose normal (quad_normal) points against their reference normal.
 std::vector<uint8_t> folded_faces(const Mesh& mesh, const std::vector<Vec3>& reference);
 
@@ -64,5 +72,8 @@ std::vector<uint8_t> folded_faces(const Mesh& mesh, const std::vector<Vec3>& ref
 //! change. Deterministic for any thread count. Throws InvalidInput for negative options.
 UntangleStats untangle(Mesh& mesh, const SampleSurface& surface, const UntangleOptions& options = {},
                        Progress* progress = nullptr);
+//! The same with the samples' orientation computed beforehand (oriented_samples of `surface`).
+UntangleStats untangle(Mesh& mesh, const SampleSurface& surface, const OrientedSamples& oriented,
+                       const UntangleOptions& options = {}, Progress* progress = nullptr);
 
 }  // namespace scanquad
