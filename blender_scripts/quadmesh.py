@@ -77,6 +77,9 @@ def build_parser(presets=("raw", "quality")):
     parser.add_argument("--untangle", action=argparse.BooleanOptionalAction, default=None,
                         help="re-embed folded regions (faces facing against the scan's surface) "
                              "fold-free before the smoothing; the topology is unchanged")
+    parser.add_argument("--repair-corners", action=argparse.BooleanOptionalAction, default=None,
+                        help="last, move the vertices of quads with a reflex or nearly flat "
+                             "corner along the scan until the quads around them are well shaped")
     parser.add_argument("--subdiv", type=int, metavar="N",
                         help="Catmull-Clark subdivision levels (0-3)")
     parser.add_argument("--project-subdivision", action=argparse.BooleanOptionalAction,
@@ -107,6 +110,7 @@ FLAG_OPTIONS = {
     "align": "align", "align_depth": "align_depth", "rectify": "rectify_iterations",
     "smooth": "smooth_iterations", "reduce_singularities": "reduce_singularities",
     "subdiv": "subdivision_levels", "project_subdivision": "project_subdivision", "untangle": "untangle",
+    "repair_corners": "repair_corners",
     "fill_size_weight": "fill_size_weight", "fill_data_weight": "fill_data_weight",
     "interconnect_lambda": "interconnect_lambda", "threads": "threads",
 }

@@ -27,6 +27,7 @@ PRESETS = {
         "fill_size_weight": 0.0,
         "reduce_singularities": False,
         "untangle": False,
+        "repair_corners": False,
     },
     # What we recommend to artists (docs/benchmarks.md, "Mesh optimisation"): a quarter of the faces
     # optimised, then one Catmull-Clark level projected onto the scan and relaxed again, so three
@@ -42,6 +43,7 @@ PRESETS = {
         "fill_size_weight": 0.5,
         "reduce_singularities": True,
         "untangle": True,
+        "repair_corners": True,
     },
     # The same optimisation at the full face count, without subdivision: closest to the scan.
     "detail": {
@@ -53,6 +55,7 @@ PRESETS = {
         "fill_size_weight": 0.5,
         "reduce_singularities": True,
         "untangle": True,
+        "repair_corners": True,
     },
 }
 
@@ -204,6 +207,7 @@ def quad_mesh(
     reduce_singularities=False,
     project_subdivision=True,
     untangle=False,
+    repair_corners=False,
     align_depth=8,
     threads=0,
 ) -> QuadMesh:
@@ -241,6 +245,11 @@ def quad_mesh(
                         again after a subdivision's projection, and re-embed them fold-free with
                         the topology unchanged; report["optimisation"]["untangled_regions"]
                         counts them, ["folded_faces"] the folded faces found.
+    repair_corners:     last, move the vertices of quads with a reflex or near-degenerate corner
+                        (or folded against the samples) along the scan until the quads around
+                        them are well shaped; the count of such quads never grows, and only
+                        positions change. report["optimisation"]["corners_bad_before"] and
+                        ["corners_bad_after"] count them.
     align_depth:        align="adaptive": kd-tree nodes down to this depth (root 0) may take
                         their own robust principal axes where their shape differs (0-16).
     threads:            threads for the kd-tree and the leaf fits; 0: all cores. The result is
@@ -286,7 +295,7 @@ def quad_mesh(
     if threads > 64:
         raise ValueError("threads must be 0 (all cores) to 64; got %d" % threads)
     for name, flag in (("reduce_singularities", reduce_singularities), ("project_subdivision", project_subdivision),
-                       ("untangle", untangle)):
+                       ("untangle", untangle), ("repair_corners", repair_corners)):
         if not isinstance(flag, (bool, np.bool_)):
             raise ValueError("%s must be True or False; got %r" % (name, flag))
 
@@ -307,6 +316,7 @@ def quad_mesh(
         "reduce_singularities": bool(reduce_singularities),
         "project_subdivision": bool(project_subdivision),
         "untangle": bool(untangle),
+        "repair_corners": bool(repair_corners),
         "align_depth": align_depth,
         "threads": threads,
     }

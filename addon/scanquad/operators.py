@@ -491,6 +491,7 @@ def draw_options(layout, holder):
     col.prop(holder, "smooth_iterations")
     layout.prop(holder, "reduce_singularities")
     layout.prop(holder, "untangle")
+    layout.prop(holder, "repair_corners")
     col = layout.column(align=True)
     col.prop(holder, "subdivision_levels")
     row = col.row()

@@ -40,7 +40,7 @@ _SHAPED = {
 #: API options held by a property of the same name
 DIRECT = (
     "leaf_size", "align", "rectify_iterations", "smooth_iterations", "subdivision_levels",
-    "topology", "reduce_singularities", "project_subdivision", "untangle", "fill_size_weight",
+    "topology", "reduce_singularities", "project_subdivision", "untangle", "repair_corners", "fill_size_weight",
     "interconnect_lambda", "align_depth", "threads",
 )
 #: every API option the add-on exposes
@@ -50,14 +50,14 @@ API_OPTIONS = tuple(_SHAPED) + DIRECT
 OPTION_NAMES = (
     "preset", "resolution", "target_faces", "leaf_size", "topology", "align",
     "rectify_iterations", "smooth_iterations", "subdivision_levels", "project_subdivision",
-    "reduce_singularities", "untangle", "align_depth", "fill_weight_phi", "fill_size_weight",
+    "reduce_singularities", "untangle", "repair_corners", "align_depth", "fill_weight_phi", "fill_size_weight",
     "use_fill_data_weight", "fill_data_weight", "interconnect_lambda", "threads",
     "faces_mode", "sample_count",
 )
 #: drawn in the main part of the panels; the rest of OPTION_NAMES sits under "Advanced"
 MAIN_OPTIONS = (
     "preset", "resolution", "target_faces", "leaf_size", "topology", "align",
-    "rectify_iterations", "smooth_iterations", "reduce_singularities", "untangle", "subdivision_levels",
+    "rectify_iterations", "smooth_iterations", "reduce_singularities", "untangle", "repair_corners", "subdivision_levels",
     "project_subdivision", "faces_mode", "sample_count",
 )
 ADVANCED_OPTIONS = (
@@ -218,6 +218,11 @@ def option_properties():
             update=_mark_custom,
             description="Find folded regions (faces facing against the scan's surface) before "
                         "the smoothing and re-embed them fold-free; the topology is unchanged"),
+        "repair_corners": BoolProperty(
+            name="Repair Corners", default=bool(_default("repair_corners")),
+            update=_mark_custom,
+            description="Last, move the vertices of quads with a reflex or nearly flat corner "
+                        "along the scan until the quads around them are well shaped"),
         "subdivision_levels": IntProperty(
             name="Subdivision", default=_default("subdivision_levels"), min=0, max=3,
             update=_mark_custom, description="Catmull-Clark levels at the end (each: 4x faces)"),

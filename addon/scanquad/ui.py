@@ -115,6 +115,13 @@ def result_lines(entry):
         ("singularity_doublets", "doublets"))]
     if any(count for count, _ in moves):
         lines.append(("Singularities: " + ", ".join("%d %s" % m for m in moves), "NONE"))
+    if opt.get("untangled_regions"):
+        lines.append(("Folds untangled: %d regions (%d folded quads found)"
+                      % (opt["untangled_regions"], opt.get("folded_faces", 0)), "NONE"))
+    if opt.get("corners_bad_before"):
+        lines.append(("Poor corners mended: %d of %d quads"
+                      % (opt["corners_bad_before"] - opt.get("corners_bad_after", 0),
+                         opt["corners_bad_before"]), "NONE"))
     reverted = [(opt.get(key, 0), word) for key, word in (
         ("smoothing_reverted", "smoothing"), ("subdivision_reverted", "subdivision"))]
     if any(count for count, _ in reverted):

@@ -59,6 +59,7 @@ Options options_of(const py::dict& d) {
     get("reduce_singularities", o.reduce_singularities);
     get("project_subdivision", o.project_subdivision);
     get("untangle", o.untangle);
+    get("repair_corners", o.repair_corners);
     get("fill_weight_data", o.fill_weight_data);
     if (d.contains("topology")) {
         const auto topology = d["topology"].cast<std::string>();
@@ -98,6 +99,8 @@ py::dict report_of(const Report& r) {
     optimisation["singularity_doublets"] = r.singularity_doublets;
     optimisation["untangled_regions"] = r.untangled_regions;
     optimisation["folded_faces"] = r.folded_faces;
+    optimisation["corners_bad_before"] = r.corners_bad_before;
+    optimisation["corners_bad_after"] = r.corners_bad_after;
     optimisation["smoothing_reverted"] = r.smoothing_reverted;
     optimisation["subdivision_reverted"] = r.subdivision_reverted;
     d["optimisation"] = optimisation;

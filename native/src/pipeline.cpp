@@ -1,6 +1,7 @@
 #include "pipeline.h"
 
 #include "components.h"
+#include "corners.h"
 #include "exceptions.h"
 #include "fillup.h"
 #include "input.h"
@@ -182,7 +183,7 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     // Mesh optimisation (paper 5.2 and beyond), in the local frame of the samples.
     std::unique_ptr<SampleSurface> surface;
     std::vector<Box3> bounds;
-    if (options.reduce_singularities || options.untangle || options.smooth_iterations > 0 ||
+    if (options.reduce_singularities || options.untangle || options.repair_corners || options.smooth_iterations > 0 ||
         (options.subdivision_levels > 0 && options.project_subdivision)) {
         clock.begin("sample_index");
         surface = std::make_unique<SampleSurface>(local.points);
@@ -248,6 +249,17 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
                 }
             }
         }
+        clock.end();
+    }
+
+    if (options.repair_corners) {
+        clock.begin("corners");
+        if (!oriented) oriented = std::make_unique<OrientedSamples>(oriented_samples(*surface, uo));
+        const CornerRepairStats c =
+            repair_corners(mesh, *surface, reference_normals(mesh, oriented->points, oriented->normals, uo.reference_neighbors),
+                           CornerRepairOptions(), &progress);
+        report.corners_bad_before = c.bad_before;
+        report.corners_bad_after = c.bad_after;
         clock.end();
     }
 

@@ -22,6 +22,7 @@ struct Options {
     bool reduce_singularities = false;  //!< edge rotations / diagonal collapses before smoothing
     bool project_subdivision = true;    //!< project subdivided vertices onto the samples' local fit
     bool untangle = false;         //!< re-embed folded regions fold-free (untangle.h) before smoothing
+    bool repair_corners = false;   //!< last: move the vertices of bad or folded quads until they are well shaped (corners.h)
     double fill_weight_phi = 0.5;  //!< lambda_phi of equation 5
     double fill_weight_theta = 0.5;//!< lambda_theta of equation 5
     double fill_weight_size = 0.0; //!< size term beyond the paper (FillUpOptions::weight_size)
@@ -52,6 +53,8 @@ struct Report {
     int64_t tiles_reversed = 0;  //!< tiles turned by the orientation before interconnection
     int64_t untangled_regions = 0;      //!< folded regions re-embedded fold-free (untangle.h)
     int64_t folded_faces = 0;           //!< faces found folded before the untangling
+    int64_t corners_bad_before = 0;     //!< quads with a bad corner or folded before the corner repair
+    int64_t corners_bad_after = 0;      //!< and after it
     int64_t smoothing_reverted = 0;     //!< smoothing moves undone to keep faces from folding
     int64_t subdivision_reverted = 0;   //!< projections of refined vertices undone (folds)
     std::vector<std::pair<std::string, double>> seconds;  //!< per stage, in order, then "total"

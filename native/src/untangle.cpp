@@ -2,6 +2,7 @@
 
 #include "exceptions.h"
 #include "knn.h"
+#include "vertex_faces.h"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Sparse>
@@ -13,33 +14,23 @@
 namespace scanquad {
 namespace {
 
-// Faces around each vertex (compressed) and the face across each edge of each quad (edge k runs
-// from corner k to corner k+1; -1 where the mesh is open or non-manifold there).
+// The faces around each vertex and the face across each edge of each quad (edge k runs from
+// corner k to corner k+1; -1 where the mesh is open or non-manifold there).
 struct FaceTopology {
-    std::vector<int64_t> start;
-    std::vector<int32_t> faces;
+    VertexFaces around;
     std::vector<std::array<int32_t, 4>> across;
 
-    explicit FaceTopology(const Mesh& m) {
-        const size_t nv = m.vertices.size(), nf = m.quads.size();
-        start.assign(nv + 1, 0);
-        for (const Quad& q : m.quads)
-            for (int32_t v : q) ++start[size_t(v) + 1];
-        for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
-        faces.resize(size_t(start[nv]));
-        std::vector<int64_t> fill(start.begin(), start.end() - 1);
-        for (size_t f = 0; f < nf; ++f)
-            for (int32_t v : m.quads[f]) faces[size_t(fill[size_t(v)]++)] = int32_t(f);
+    explicit FaceTopology(const Mesh& m) : around(m) {
+        const size_t nf = m.quads.size();
         across.assign(nf, {-1, -1, -1, -1});
         for (size_t f = 0; f < nf; ++f)
             for (int k = 0; k < 4; ++k) {
                 const int32_t a = m.quads[f][size_t(k)], b = m.quads[f][size_t((k + 1) % 4)];
-                for (int64_t j = start[size_t(b)]; j < start[size_t(b) + 1]; ++j) {
-                    const int32_t g = faces[size_t(j)];
-                    if (size_t(g) == f) continue;
-                    const Quad& o = m.quads[size_t(g)];
+                for (const int32_t* g = around.begin(size_t(b)); g != around.end(size_t(b)); ++g) {
+                    if (size_t(*g) == f) continue;
+                    const Quad& o = m.quads[size_t(*g)];
                     for (int l = 0; l < 4; ++l)
-                        if (o[size_t(l)] == b && o[size_t((l + 1) % 4)] == a) across[f][size_t(k)] = g;
+                        if (o[size_t(l)] == b && o[size_t((l + 1) % 4)] == a) across[f][size_t(k)] = *g;
                 }
             }
     }
@@ -62,10 +53,8 @@ std::vector<int32_t> grow(const Mesh& m, const FaceTopology& t, std::vector<int3
         std::vector<int32_t> next;
         for (int32_t f : frontier)
             for (int32_t v : m.quads[size_t(f)])
-                for (int64_t j = t.start[size_t(v)]; j < t.start[size_t(v) + 1]; ++j) {
-                    const int32_t g = t.faces[size_t(j)];
-                    if (!mark[size_t(g)]) mark[size_t(g)] = 1, next.push_back(g), set.push_back(g);
-                }
+                for (const int32_t* g = t.around.begin(size_t(v)); g != t.around.end(size_t(v)); ++g)
+                    if (!mark[size_t(*g)]) mark[size_t(*g)] = 1, next.push_back(*g), set.push_back(*g);
         frontier.swap(next);
     }
     for (int32_t f : set) mark[size_t(f)] = 0;

@@ -158,6 +158,19 @@ def test_last_result_panel(scene):
     assert "Bad: it has no vertices" in text
 
 
+def test_result_lines_tell_what_the_optimisation_mended():
+    entry = {"name": "S", "object": None, "options": {},
+             "report": {"faces": 100, "vertices": 102, "seconds": {"total": 0.5},
+                        "optimisation": {"untangled_regions": 3, "folded_faces": 12,
+                                         "corners_bad_before": 10, "corners_bad_after": 2}}}
+    text = [t for t, _ in ui.result_lines(entry)]
+    assert "Folds untangled: 3 regions (12 folded quads found)" in text, text
+    assert "Poor corners mended: 8 of 10 quads" in text, text
+    entry["report"]["optimisation"] = {}
+    text = [t for t, _ in ui.result_lines(entry)]
+    assert not [t for t in text if t.startswith(("Folds", "Poor corners"))], text
+
+
 def test_panel_shows_progress_while_running(scene):
     operators.RUN_STATE.update(running=True, text="ScanQuad: Bunny (1/1) - fillup 40%",
                                fraction=0.4)

@@ -57,6 +57,8 @@ OPTIONS = {
     "everything": dict(rectify_iterations=2, reduce_singularities=True, smooth_iterations=3, subdivision_levels=1),
     "untangle": dict(reduce_singularities=True, untangle=True, smooth_iterations=3),
     "untangle subdiv1": dict(reduce_singularities=True, untangle=True, subdivision_levels=1),
+    "repair corners": dict(reduce_singularities=True, repair_corners=True),
+    "repair corners subdiv1": dict(reduce_singularities=True, subdivision_levels=1, repair_corners=True),
 }
 
 
@@ -173,10 +175,12 @@ def test_large_cloud_with_the_quality_preset():
 
 def test_untangle_leaves_fewer_bad_corners_on_a_torus_with_the_quality_preset():
     # Measured at 3000 faces: 13 quads with a bad corner without it, 7 with it; mean distance lower.
+    # (Without the corner repair, which would mend most of the rest.)
     pts, genus, _ = topology_clouds.torus()
     runs = {}
     for flag in (False, True):
-        m = scanquad.quad_mesh(pts, target_faces=3000, **dict(scanquad.PRESETS["quality"], untangle=flag))
+        m = scanquad.quad_mesh(pts, target_faces=3000,
+                               **dict(scanquad.PRESETS["quality"], untangle=flag, repair_corners=False))
         c = scanquad.check_mesh(m.vertices, m.quads)
         assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
         assert c["genus"] == genus and c["components"] == 1 and len(m.quads) == 3000, c
@@ -195,6 +199,9 @@ def test_presets():
     assert scanquad.PRESETS["detail"]["untangle"] is True
     assert scanquad.PRESETS["quality"]["untangle"] is True
     assert scanquad.PRESETS["raw"]["untangle"] is False
+    assert scanquad.PRESETS["quality"]["repair_corners"] is True
+    assert scanquad.PRESETS["detail"]["repair_corners"] is True
+    assert scanquad.PRESETS["raw"]["repair_corners"] is False
     pts = sphere(3000)
     raw = scanquad.quad_mesh(pts, target_faces=100, **scanquad.PRESETS["raw"])
     plain = scanquad.quad_mesh(pts, target_faces=100)
@@ -208,6 +215,7 @@ def test_presets():
     (dict(reduce_singularities="yes"), "reduce_singularities"),
     (dict(project_subdivision=1), "project_subdivision"),
     (dict(untangle="no"), "untangle"),
+    (dict(repair_corners=1), "repair_corners"),
 ])
 def test_bad_options_raise_value_error(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -234,3 +242,50 @@ def test_untangle_reports_and_keeps_the_faces():
     assert plain.report["optimisation"]["untangled_regions"] == 0
     # Only vertex positions change: the same quads, the same face count.
     assert np.array_equal(m.quads, plain.quads)
+
+
+@pytest.mark.parametrize("name,seed,faces", [
+    ("bunny", 0, 2000),          # measured: 18 bad quads without the repair, 4 with it
+    ("double_torus", 2, 3000),   # 33 and 4
+    ("torus", 4, 3000),          # 42 and 2
+])
+def test_corner_repair_mends_most_bad_quads_of_the_quality_preset(name, seed, faces):
+    pts, genus = (_bunny(), 0) if name == "bunny" else topology_clouds.SYNTHETIC[name](seed=seed)[:2]
+    runs = {}
+    for flag in (False, True):
+        m = scanquad.quad_mesh(pts, target_faces=faces, **dict(scanquad.PRESETS["quality"], repair_corners=flag))
+        c = scanquad.check_mesh(m.vertices, m.quads)
+        assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
+        assert c["genus"] == genus and c["components"] == 1 and len(m.quads) == faces, c
+        runs[flag] = (m, api.mesh_quality(pts, m.vertices, m.quads))
+    (plain, before), (repaired, after) = runs[False], runs[True]
+    assert np.array_equal(plain.quads, repaired.quads)  # only positions change
+    bad_before = round(before["bad_corner_share"] * faces)
+    bad_after = round(after["bad_corner_share"] * faces)
+    opt = repaired.report["optimisation"]
+    assert opt["corners_bad_before"] == bad_before and opt["corners_bad_after"] == bad_after
+    assert bad_before >= 10 and bad_after <= bad_before / 4
+    # The repaired vertices stay on the scan: the mean distance moves by at most 2%.
+    assert after["mean_distance"] <= 1.02 * before["mean_distance"]
+    assert plain.report["optimisation"]["corners_bad_before"] == 0
+
+
+@pytest.mark.parametrize("name", ["sphere", "torus", "mug", "two_spheres", "sphere_outliers"])
+def test_quality_preset_leaves_no_bad_corner_on_clean_clouds(name):
+    # 3000 faces, seed 0 (docs/benchmarks.md has 5 seeds of each: 7 bad quads left in 25 runs, from 59).
+    pts = topology_clouds.SYNTHETIC[name](seed=0)[0]
+    m = scanquad.quad_mesh(pts, target_faces=3000, **scanquad.PRESETS["quality"])
+    assert api.mesh_quality(pts, m.vertices, m.quads)["bad_corner_share"] == 0
+    assert api.mesh_quality(pts, m.vertices, m.quads)["reflex_share"] == 0
+
+
+def test_corner_repair_makes_no_spikes_on_a_needle():
+    # A 1000:1:1 ellipsoid: the samples' local fit is poor across the needle. Without the tangent
+    # box and the nearest-sample bound, mended vertices stood up to 3.9 off the axis (radius 1).
+    rng = np.random.default_rng(0)
+    p = rng.normal(size=(4000, 3))
+    p = p / np.linalg.norm(p, axis=1, keepdims=True) * [1000.0, 1.0, 1.0]
+    m = scanquad.quad_mesh(p, target_faces=2000, **scanquad.PRESETS["quality"])
+    opt = m.report["optimisation"]
+    assert opt["corners_bad_after"] < opt["corners_bad_before"]
+    assert np.abs(m.vertices[:, 1:]).max() <= 2.0

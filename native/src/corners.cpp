@@ -1,0 +1,242 @@
+#include "corners.h"
+
+#include "exceptions.h"
+#include "vertex_faces.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace scanquad {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+bool is_bad(double quality) { return !(quality >= kBadCornerSine); }
+
+// What a move of one vertex is judged by: no more folded quads around it (against their reference
+// normals), then fewer bad ones, then a better worst corner.
+struct Score {
+    int folded = 0, bad = 0;
+    double worst = 1.0;
+    bool better_than(const Score& o) const {
+        if (folded > o.folded) return false;
+        return bad < o.bad || (bad == o.bad && (worst > o.worst + 1e-12 || (folded < o.folded && worst >= o.worst)));
+    }
+};
+
+Score score_of(const Mesh& m, const int32_t* begin, const int32_t* end, const std::vector<Vec3>& reference) {
+    Score s;
+    for (const int32_t* f = begin; f != end; ++f) {
+        const Quad& q = m.quads[size_t(*f)];
+        const double sine = min_corner_sine(m.vertices, q);
+        s.bad += is_bad(sine);
+        s.worst = std::min(s.worst, sine);
+        s.folded += is_folded(m.vertices, q, reference[size_t(*f)]);
+    }
+    return s;
+}
+
+// The quads sharing a vertex with a quad around v, each once: what the samples near v lie on.
+std::vector<int32_t> quads_near(const Mesh& m, const VertexFaces& vf, size_t v) {
+    std::vector<int32_t> out;
+    for (const int32_t* f = vf.begin(v); f != vf.end(v); ++f)
+        for (int32_t u : m.quads[size_t(*f)]) out.insert(out.end(), vf.begin(size_t(u)), vf.end(size_t(u)));
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
+    return out;
+}
+
+// Mean distance from the samples `near` to the quads `faces` (split along 0-2).
+double local_distance(const Mesh& m, const std::vector<int32_t>& faces, const std::vector<uint32_t>& near,
+                      const SampleSurface& surface) {
+    double sum = 0.0;
+    const auto& x = m.vertices;
+    for (uint32_t s : near) {
+        const Vec3 p = surface.samples()[s].cast<double>();
+        double best = std::numeric_limits<double>::infinity();
+        for (int32_t f : faces) {
+            const Quad& q = m.quads[size_t(f)];
+            best = std::min({best, point_triangle_distance(p, x[size_t(q[0])], x[size_t(q[1])], x[size_t(q[2])]),
+                             point_triangle_distance(p, x[size_t(q[0])], x[size_t(q[2])], x[size_t(q[3])])});
+        }
+        sum += best;
+    }
+    return near.empty() ? 0.0 : sum / double(near.size());
+}
+
+// Tries to move vertex v (along its tangent plane, then onto the scan); true if it moved. The
+// mesh's vertex v is used as scratch while searching.
+bool repair_vertex(Mesh& m, const Mesh& original, const VertexFaces& vf, size_t v, const SampleSurface& surface,
+                   const std::vector<Vec3>& reference, const CornerRepairOptions& o) {
+    const Vec3 origin = m.vertices[v];
+    Vec3 normal = Vec3::Zero();
+    double length = 0.0;
+    int edges = 0;
+    for (const int32_t* f = vf.begin(v); f != vf.end(v); ++f) {
+        const Quad& q = m.quads[size_t(*f)];
+        const Vec3 r = reference[size_t(*f)];
+        normal += r.isZero() ? quad_normal(m.vertices, q) : r;
+        for (int k = 0; k < 4; ++k)
+            if (size_t(q[size_t(k)]) == v) {
+                length += (m.vertices[size_t(q[size_t((k + 1) % 4)])] - origin).norm();
+                ++edges;
+            }
+    }
+    if (edges == 0 || !(normal.norm() > 0.0) || !(length > 0.0)) return false;
+    normal.normalize();
+    length /= edges;
+    // The tangent plane's frame, and the search directions in it.
+    const Vec3 seed = std::abs(normal.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+    const Vec3 t1 = normal.cross(seed).normalized(), t2 = normal.cross(t1);
+    std::vector<Vec3> dirs(size_t(o.directions));
+    for (int i = 0; i < o.directions; ++i) {
+        const double a = 2.0 * kPi * i / o.directions;
+        dirs[size_t(i)] = std::cos(a) * t1 + std::sin(a) * t2;
+    }
+    const auto score = [&](const Vec3& p) {
+        m.vertices[v] = p;
+        const Score s = score_of(m, vf.begin(v), vf.end(v), reference);
+        m.vertices[v] = origin;
+        return s;
+    };
+    // The samples around the vertex (its 2k nearest before the stage): it stays among them, no
+    // farther than their radius from where it was and near one of them, and their mean distance to
+    // the quads near it may grow only a little over what it was before the stage (so that moves
+    // do not add up).
+    std::vector<uint32_t> near;
+    const Vec3& before = original.vertices[v];
+    surface.nearest(before, 2 * surface.k(), near);
+    double radius = 0.0;
+    for (uint32_t i : near) radius = std::max(radius, (surface.samples()[i].cast<double>() - before).norm());
+    const double reach = std::min(o.max_move * length, radius), reach2 = reach * reach;
+    const double gap = std::max(surface.nearest_distance(before), 0.25 * radius);
+    const Score start = score(origin);
+    Score best = start;
+    Vec3 at = origin;
+    // Far starting places, in the tangent plane within reach: for each quad around v the corner that
+    // makes it a parallelogram, and the centroid of v's neighbours along edges.
+    std::vector<Vec3> starts;
+    Vec3 centroid = Vec3::Zero();
+    for (const int32_t* f = vf.begin(v); f != vf.end(v); ++f) {
+        const Quad& q = m.quads[size_t(*f)];
+        int k = 0;
+        while (size_t(q[size_t(k)]) != v) ++k;
+        const Vec3& next = m.vertices[size_t(q[size_t((k + 1) % 4)])];
+        const Vec3& opposite = m.vertices[size_t(q[size_t((k + 2) % 4)])];
+        const Vec3& prev = m.vertices[size_t(q[size_t((k + 3) % 4)])];
+        starts.push_back(next + prev - opposite);
+        centroid += next;
+    }
+    starts.push_back(centroid / double(edges));
+    // Nor does it leave, in its tangent plane, the box of the other corners of its quads: no spikes
+    // where the samples' local fit is poor (thin parts, where the k nearest samples span the
+    // part's width).
+    Eigen::AlignedBox2d hull;
+    const auto tangent = [&](const Vec3& p) { return Eigen::Vector2d((p - origin).dot(t1), (p - origin).dot(t2)); };
+    for (const int32_t* f = vf.begin(v); f != vf.end(v); ++f)
+        for (int32_t u : m.quads[size_t(*f)])
+            if (size_t(u) != v) hull.extend(tangent(m.vertices[size_t(u)]));
+    for (const Vec3& c : starts) {
+        Vec3 d = c - origin;
+        d -= d.dot(normal) * normal;
+        if ((origin + d - before).squaredNorm() > reach2) continue;
+        const Score s = score(origin + d);
+        if (s.better_than(best)) {
+            best = s;
+            at = origin + d;
+        }
+    }
+    // Then a pattern search from the best of them.
+    for (double step = o.first_step * length; step >= o.first_step * length / 64.0; step *= 0.5) {
+        for (int moves = 0; moves < 8; ++moves) {
+            Score round = best;
+            Vec3 next = at;
+            for (const Vec3& d : dirs) {
+                const Vec3 p = at + step * d;
+                if ((p - before).squaredNorm() > reach2) continue;
+                const Score s = score(p);
+                if (s.better_than(round)) {
+                    round = s;
+                    next = p;
+                }
+            }
+            if (!round.better_than(best)) break;
+            best = round;
+            at = next;
+        }
+    }
+    if (at == origin) return false;
+    const std::vector<int32_t> faces = quads_near(m, vf, v);
+    const double limit = o.distance_tolerance * local_distance(original, faces, near, surface) + 1e-12;
+    // Onto the scan; if that spoils the gain or strays from the samples, a shorter move is tried.
+    for (int shorten = 0; shorten < 4; ++shorten, at = 0.5 * (at + origin)) {
+        Vec3 on = at;
+        surface.project(at, on);
+        if (!((on - before).squaredNorm() <= reach2) || !hull.contains(tangent(on)) || !(surface.nearest_distance(on) <= gap) ||
+            !score(on).better_than(start))
+            continue;
+        m.vertices[v] = on;
+        if (local_distance(m, faces, near, surface) <= limit) return true;
+        m.vertices[v] = origin;
+    }
+    return false;
+}
+
+}  // namespace
+
+bool is_folded(const std::vector<Vec3>& v, const Quad& q, const Vec3& reference) {
+    return quad_normal(v, q).dot(reference) < 0.0;
+}
+
+CornerRepairStats repair_corners(Mesh& mesh, const SampleSurface& surface, const std::vector<Vec3>& reference,
+                                 const CornerRepairOptions& o, Progress* progress) {
+    if (reference.size() != mesh.quads.size()) throw InvalidInput("repair_corners: one reference normal per face");
+    if (o.passes < 0) throw InvalidInput("repair_corners: passes must be 0 or more");
+    if (o.directions < 3) throw InvalidInput("repair_corners: directions must be at least 3");
+    if (!(o.first_step > 0.0) || !(o.max_move > 0.0)) throw InvalidInput("repair_corners: steps must be positive");
+    if (!(o.distance_tolerance >= 1.0)) throw InvalidInput("repair_corners: distance_tolerance must be 1 or more");
+    CornerRepairStats stats;
+    const size_t nf = mesh.quads.size(), nv = mesh.vertices.size();
+    const auto bad_faces = [&] {
+        std::vector<uint8_t> bad(nf, 0);
+        for (size_t f = 0; f < nf; ++f) bad[f] = is_bad(min_corner_sine(mesh.vertices, mesh.quads[f]));
+        return bad;
+    };
+    std::vector<uint8_t> bad = bad_faces();
+    for (uint8_t b : bad) stats.bad_before += b;
+    const VertexFaces vf(mesh);
+    const Mesh original = mesh;
+    std::vector<uint8_t> visit(nv), face_mark(nf);
+    for (int pass = 0; pass < o.passes; ++pass) {
+        if (std::find(bad.begin(), bad.end(), uint8_t(1)) == bad.end()) break;
+        ++stats.passes;
+        // The bad quads grown by rings of quads sharing a vertex: 0 rings for passes 0-2, 1 for 3-6, 2 after.
+        const int rings = pass < 3 ? 0 : pass < 7 ? 1 : 2;
+        face_mark = bad;
+        for (int r = 0; r < rings; ++r) {
+            std::vector<uint8_t> grown = face_mark;
+            for (size_t f = 0; f < nf; ++f)
+                if (face_mark[f])
+                    for (int32_t v : mesh.quads[f])
+                        for (const int32_t* g = vf.begin(size_t(v)); g != vf.end(size_t(v)); ++g) grown[size_t(*g)] = 1;
+            face_mark.swap(grown);
+        }
+        std::fill(visit.begin(), visit.end(), uint8_t(0));
+        for (size_t f = 0; f < nf; ++f)
+            if (face_mark[f])
+                for (int32_t v : mesh.quads[f]) visit[size_t(v)] = 1;
+        int64_t moved = 0;
+        for (size_t v = 0; v < nv; ++v) {
+            if (visit[v] && repair_vertex(mesh, original, vf, v, surface, reference, o)) ++moved;
+            if (progress && v % 4096 == 0) progress->update((pass + double(v) / double(nv)) / o.passes);
+        }
+        stats.moves += moved;
+        bad = bad_faces();
+        if (moved == 0 && rings == 2) break;
+    }
+    for (uint8_t b : bad) stats.bad_after += b;
+    return stats;
+}
+
+}  // namespace scanquad
