@@ -100,7 +100,7 @@ def flow_table():
           "\"quality\" is scanquad.PRESETS[\"quality\"] (%s) with align=\"adaptive\".\n"
           % ", ".join("%s=%s" % kv for kv in sorted(quality.items()) if kv[0] != "align"))
     defaults = {"rectify_iterations": 0, "smooth_iterations": 0, "reduce_singularities": False,
-                "fill_size_weight": 0.0, "subdivision_levels": 0}
+                "fill_size_weight": 0.0, "subdivision_levels": 0, "untangle": False, "repair_corners": False}
     options = [("none (raw)", {})] + [("%s=%s" % (k, quality[k]), {k: quality[k]})
                                       for k in defaults if k in quality and quality[k] != defaults[k]]
     options.append(("the whole quality preset", {k: v for k, v in quality.items() if k != "align"}))

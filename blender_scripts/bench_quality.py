@@ -10,9 +10,11 @@ and max distance from the samples to the surface (in thousandths of the cloud's 
 diagonal), and seconds (the run's total, and what the option adds to the raw run).
 
     PYTHONPATH=addon /usr/bin/python3 blender_scripts/bench_quality.py [--deb PATH] [--markdown]
-        [--clouds bunny,kitten,hippo,armadillo] [--repeat N] [--sweep]
+        [--clouds bunny,kitten,hippo,armadillo] [--repeat N] [--sweep] [--clean N]
 
 --sweep: instead, the quality and detail presets at half, once and twice each cloud's face count.
+--clean N: instead, the quality preset with and without repair_corners on the clean synthetic
+clouds of topology_clouds.py (N seeds each, 3000 faces): quads with a bad corner, mean distance.
 
 The CGAL clouds come from, in order: --deb, /var/cache/apt/archives/libcgal-demo_*.deb, the
 installed package's /usr/share/doc/libcgal-dev/data.tar.gz, or `apt-get download libcgal-demo`
@@ -263,6 +265,34 @@ def sweep(clouds, truths, repeat):
     return 1 if failed else 0
 
 
+def clean(seeds):
+    """The quality preset with and without the corner repair on the clean synthetic clouds of
+    topology_clouds (5 seeds each, 3000 faces): bad-corner quads per run, and the mean distance."""
+    import topology_clouds
+    print("| cloud | genus | runs | bad quads, no repair | bad quads | runs with none | mean dist, no repair | mean dist |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    failed = False
+    for name, make in topology_clouds.SYNTHETIC.items():
+        counts = {False: [], True: []}
+        means = {False: [], True: []}
+        genus = None
+        for seed in range(seeds):
+            points, genus, _ = make(seed=seed)
+            for flag in (False, True):
+                m = scanquad.quad_mesh(points, target_faces=3000, **dict(scanquad.PRESETS["quality"], repair_corners=flag))
+                check = scanquad.check_mesh(m.vertices, m.quads)
+                failed |= not all(check[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward"))
+                quality = api.mesh_quality(points, m.vertices, m.quads)
+                diag = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
+                counts[flag].append(int(round(quality["bad_corner_share"] * len(m.quads))))
+                means[flag].append(1000.0 * quality["mean_distance"] / diag)
+        print("| %s | %d | %d | %d | %d | %d | %.3f | %.3f |" % (
+            name, genus, seeds, sum(counts[False]), sum(counts[True]), sum(c == 0 for c in counts[True]),
+            sum(means[False]) / seeds, sum(means[True]) / seeds))
+        sys.stdout.flush()
+    return 1 if failed else 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--deb", help="path of libcgal-demo_*.deb")
@@ -271,7 +301,12 @@ def main(argv=None):
     parser.add_argument("--markdown", action="store_true", help="print Markdown tables")
     parser.add_argument("--sweep", action="store_true",
                         help="instead: the presets at half, once and twice each cloud's face count")
+    parser.add_argument("--clean", type=int, metavar="SEEDS",
+                        help="instead: the quality preset with and without repair_corners on the "
+                             "clean synthetic clouds, SEEDS seeds each")
     args = parser.parse_args(argv)
+    if args.clean:
+        return clean(args.clean)
     clouds = load_clouds([c for c in args.clouds.split(",") if c], args.deb)
     truths = load_truths(list(clouds), args.deb)
     if args.sweep:

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <unordered_map>
 
 namespace scanquad {
 namespace {
@@ -65,10 +66,30 @@ double local_distance(const Mesh& m, const std::vector<int32_t>& faces, const st
     return near.empty() ? 0.0 : sum / double(near.size());
 }
 
+// Where a vertex was before the stage and what bounds its moves: its 2k nearest samples there,
+// their radius, how far from a sample it may end, and (found when first needed) the samples'
+// allowed mean distance to the quads near it. Depends on the mesh before the stage only, so it is
+// found once per vertex.
+struct Anchor {
+    std::vector<uint32_t> near;
+    std::vector<int32_t> faces;
+    double radius = 0.0, gap = 0.0, limit = -1.0;
+};
+
+Anchor anchor_of(const Mesh& original, size_t v, const SampleSurface& surface) {
+    Anchor a;
+    const Vec3& before = original.vertices[v];
+    surface.nearest(before, 2 * surface.k(), a.near);
+    for (uint32_t i : a.near) a.radius = std::max(a.radius, (surface.samples()[i].cast<double>() - before).norm());
+    a.gap = std::max(surface.nearest_distance(before), 0.25 * a.radius);
+    return a;
+}
+
 // Tries to move vertex v (along its tangent plane, then onto the scan); true if it moved. The
 // mesh's vertex v is used as scratch while searching.
 bool repair_vertex(Mesh& m, const Mesh& original, const VertexFaces& vf, size_t v, const SampleSurface& surface,
-                   const std::vector<Vec3>& reference, const CornerRepairOptions& o) {
+                   const std::vector<Vec3>& reference, const CornerRepairOptions& o,
+                   std::unordered_map<size_t, Anchor>& anchors) {
     const Vec3 origin = m.vertices[v];
     Vec3 normal = Vec3::Zero();
     double length = 0.0;
@@ -100,17 +121,21 @@ bool repair_vertex(Mesh& m, const Mesh& original, const VertexFaces& vf, size_t 
         m.vertices[v] = origin;
         return s;
     };
-    // The samples around the vertex (its 2k nearest before the stage): it stays among them, no
-    // farther than their radius from where it was and near one of them, and their mean distance to
-    // the quads near it may grow only a little over what it was before the stage (so that moves
-    // do not add up).
-    std::vector<uint32_t> near;
+    // It stays within options.max_move edges of where it was before the stage and within its
+    // anchor's radius; at the end, near a sample and with its samples' distance bounded.
     const Vec3& before = original.vertices[v];
-    surface.nearest(before, 2 * surface.k(), near);
-    double radius = 0.0;
-    for (uint32_t i : near) radius = std::max(radius, (surface.samples()[i].cast<double>() - before).norm());
-    const double reach = std::min(o.max_move * length, radius), reach2 = reach * reach;
-    const double gap = std::max(surface.nearest_distance(before), 0.25 * radius);
+    auto found = anchors.find(v);
+    if (found == anchors.end()) found = anchors.emplace(v, anchor_of(original, v, surface)).first;
+    Anchor& a = found->second;
+    const double reach = std::min(o.max_move * length, a.radius), reach2 = reach * reach;
+    // Nor does it leave, in its tangent plane, the box of the other corners of its quads: no spikes
+    // where the samples' local fit is poor (thin parts, where the k nearest samples span the
+    // part's width).
+    Eigen::AlignedBox2d hull;
+    const auto tangent = [&](const Vec3& p) { return Eigen::Vector2d((p - origin).dot(t1), (p - origin).dot(t2)); };
+    for (const int32_t* f = vf.begin(v); f != vf.end(v); ++f)
+        for (int32_t u : m.quads[size_t(*f)])
+            if (size_t(u) != v) hull.extend(tangent(m.vertices[size_t(u)]));
     const Score start = score(origin);
     Score best = start;
     Vec3 at = origin;
@@ -129,14 +154,6 @@ bool repair_vertex(Mesh& m, const Mesh& original, const VertexFaces& vf, size_t 
         centroid += next;
     }
     starts.push_back(centroid / double(edges));
-    // Nor does it leave, in its tangent plane, the box of the other corners of its quads: no spikes
-    // where the samples' local fit is poor (thin parts, where the k nearest samples span the
-    // part's width).
-    Eigen::AlignedBox2d hull;
-    const auto tangent = [&](const Vec3& p) { return Eigen::Vector2d((p - origin).dot(t1), (p - origin).dot(t2)); };
-    for (const int32_t* f = vf.begin(v); f != vf.end(v); ++f)
-        for (int32_t u : m.quads[size_t(*f)])
-            if (size_t(u) != v) hull.extend(tangent(m.vertices[size_t(u)]));
     for (const Vec3& c : starts) {
         Vec3 d = c - origin;
         d -= d.dot(normal) * normal;
@@ -167,17 +184,19 @@ bool repair_vertex(Mesh& m, const Mesh& original, const VertexFaces& vf, size_t 
         }
     }
     if (at == origin) return false;
-    const std::vector<int32_t> faces = quads_near(m, vf, v);
-    const double limit = o.distance_tolerance * local_distance(original, faces, near, surface) + 1e-12;
+    if (a.limit < 0.0) {
+        a.faces = quads_near(original, vf, v);
+        a.limit = o.distance_tolerance * local_distance(original, a.faces, a.near, surface) + 1e-12;
+    }
     // Onto the scan; if that spoils the gain or strays from the samples, a shorter move is tried.
     for (int shorten = 0; shorten < 4; ++shorten, at = 0.5 * (at + origin)) {
         Vec3 on = at;
         surface.project(at, on);
-        if (!((on - before).squaredNorm() <= reach2) || !hull.contains(tangent(on)) || !(surface.nearest_distance(on) <= gap) ||
-            !score(on).better_than(start))
-            continue;
+        const bool inside = (on - before).squaredNorm() <= reach2 && hull.contains(tangent(on)) &&
+                            surface.nearest_distance(on) <= a.gap;
+        if (!inside || !score(on).better_than(start)) continue;
         m.vertices[v] = on;
-        if (local_distance(m, faces, near, surface) <= limit) return true;
+        if (local_distance(m, a.faces, a.near, surface) <= a.limit) return true;
         m.vertices[v] = origin;
     }
     return false;
@@ -207,6 +226,7 @@ CornerRepairStats repair_corners(Mesh& mesh, const SampleSurface& surface, const
     for (uint8_t b : bad) stats.bad_before += b;
     const VertexFaces vf(mesh);
     const Mesh original = mesh;
+    std::unordered_map<size_t, Anchor> anchors;
     std::vector<uint8_t> visit(nv), face_mark(nf);
     for (int pass = 0; pass < o.passes; ++pass) {
         if (std::find(bad.begin(), bad.end(), uint8_t(1)) == bad.end()) break;
@@ -228,7 +248,7 @@ CornerRepairStats repair_corners(Mesh& mesh, const SampleSurface& surface, const
                 for (int32_t v : mesh.quads[f]) visit[size_t(v)] = 1;
         int64_t moved = 0;
         for (size_t v = 0; v < nv; ++v) {
-            if (visit[v] && repair_vertex(mesh, original, vf, v, surface, reference, o)) ++moved;
+            if (visit[v] && repair_vertex(mesh, original, vf, v, surface, reference, o, anchors)) ++moved;
             if (progress && v % 4096 == 0) progress->update((pass + double(v) / double(nv)) / o.passes);
         }
         stats.moves += moved;
