@@ -26,14 +26,28 @@ struct Score {
     }
 };
 
+// The quads' scores; each quad's normal serves both its corners and its side (as min_corner_sine
+// and is_folded compute them).
 Score score_of(const Mesh& m, const int32_t* begin, const int32_t* end, const std::vector<Vec3>& reference) {
     Score s;
+    const auto& x = m.vertices;
     for (const int32_t* f = begin; f != end; ++f) {
         const Quad& q = m.quads[size_t(*f)];
-        const double sine = min_corner_sine(m.vertices, q);
+        const Vec3 n = quad_normal(x, q);
+        double sine = -1.0;
+        if (!n.isZero()) {
+            sine = 1.0;
+            for (int k = 0; k < 4; ++k) {
+                const Vec3& p = x[size_t(q[size_t(k)])];
+                const Vec3 e_next = x[size_t(q[size_t((k + 1) % 4)])] - p;
+                const Vec3 e_prev = x[size_t(q[size_t((k + 3) % 4)])] - p;
+                const double l = e_next.norm() * e_prev.norm();
+                sine = std::min(sine, l > 0.0 ? e_next.cross(e_prev).dot(n) / l : -1.0);
+            }
+        }
         s.bad += is_bad(sine);
         s.worst = std::min(s.worst, sine);
-        s.folded += is_folded(m.vertices, q, reference[size_t(*f)]);
+        s.folded += n.dot(reference[size_t(*f)]) < 0.0;
     }
     return s;
 }
