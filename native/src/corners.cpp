@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <unordered_map>
 
 namespace scanquad {
@@ -26,25 +25,13 @@ struct Score {
     }
 };
 
-// The quads' scores; each quad's normal serves both its corners and its side (as min_corner_sine
-// and is_folded compute them).
+// The quads' scores; each quad's normal serves both its corners and its side.
 Score score_of(const Mesh& m, const int32_t* begin, const int32_t* end, const std::vector<Vec3>& reference) {
     Score s;
-    const auto& x = m.vertices;
     for (const int32_t* f = begin; f != end; ++f) {
         const Quad& q = m.quads[size_t(*f)];
-        const Vec3 n = quad_normal(x, q);
-        double sine = -1.0;
-        if (!n.isZero()) {
-            sine = 1.0;
-            for (int k = 0; k < 4; ++k) {
-                const Vec3& p = x[size_t(q[size_t(k)])];
-                const Vec3 e_next = x[size_t(q[size_t((k + 1) % 4)])] - p;
-                const Vec3 e_prev = x[size_t(q[size_t((k + 3) % 4)])] - p;
-                const double l = e_next.norm() * e_prev.norm();
-                sine = std::min(sine, l > 0.0 ? e_next.cross(e_prev).dot(n) / l : -1.0);
-            }
-        }
+        const Vec3 n = quad_normal(m.vertices, q);
+        const double sine = min_corner_sine(m.vertices, q, n);
         s.bad += is_bad(sine);
         s.worst = std::min(s.worst, sine);
         s.folded += n.dot(reference[size_t(*f)]) < 0.0;
@@ -60,24 +47,6 @@ std::vector<int32_t> quads_near(const Mesh& m, const VertexFaces& vf, size_t v) 
     std::sort(out.begin(), out.end());
     out.erase(std::unique(out.begin(), out.end()), out.end());
     return out;
-}
-
-// Mean distance from the samples `near` to the quads `faces` (split along 0-2).
-double local_distance(const Mesh& m, const std::vector<int32_t>& faces, const std::vector<uint32_t>& near,
-                      const SampleSurface& surface) {
-    double sum = 0.0;
-    const auto& x = m.vertices;
-    for (uint32_t s : near) {
-        const Vec3 p = surface.samples()[s].cast<double>();
-        double best = std::numeric_limits<double>::infinity();
-        for (int32_t f : faces) {
-            const Quad& q = m.quads[size_t(f)];
-            best = std::min({best, point_triangle_distance(p, x[size_t(q[0])], x[size_t(q[1])], x[size_t(q[2])]),
-                             point_triangle_distance(p, x[size_t(q[0])], x[size_t(q[2])], x[size_t(q[3])])});
-        }
-        sum += best;
-    }
-    return near.empty() ? 0.0 : sum / double(near.size());
 }
 
 // Where a vertex was before the stage and what bounds its moves: its 2k nearest samples there,
@@ -154,30 +123,27 @@ bool repair_vertex(Mesh& m, const Mesh& original, const VertexFaces& vf, size_t 
     Score best = start;
     Vec3 at = origin;
     // Far starting places, in the tangent plane within reach: for each quad around v the corner that
-    // makes it a parallelogram, and the centroid of v's neighbours along edges.
-    std::vector<Vec3> starts;
+    // makes it a parallelogram, then the centroid of v's neighbours along edges.
+    const auto try_start = [&](const Vec3& c) {
+        Vec3 d = c - origin;
+        d -= d.dot(normal) * normal;
+        if ((origin + d - before).squaredNorm() > reach2) return;
+        const Score s = score(origin + d);
+        if (s.better_than(best)) {
+            best = s;
+            at = origin + d;
+        }
+    };
     Vec3 centroid = Vec3::Zero();
     for (const int32_t* f = vf.begin(v); f != vf.end(v); ++f) {
         const Quad& q = m.quads[size_t(*f)];
         int k = 0;
         while (size_t(q[size_t(k)]) != v) ++k;
         const Vec3& next = m.vertices[size_t(q[size_t((k + 1) % 4)])];
-        const Vec3& opposite = m.vertices[size_t(q[size_t((k + 2) % 4)])];
-        const Vec3& prev = m.vertices[size_t(q[size_t((k + 3) % 4)])];
-        starts.push_back(next + prev - opposite);
+        try_start(next + m.vertices[size_t(q[size_t((k + 3) % 4)])] - m.vertices[size_t(q[size_t((k + 2) % 4)])]);
         centroid += next;
     }
-    starts.push_back(centroid / double(edges));
-    for (const Vec3& c : starts) {
-        Vec3 d = c - origin;
-        d -= d.dot(normal) * normal;
-        if ((origin + d - before).squaredNorm() > reach2) continue;
-        const Score s = score(origin + d);
-        if (s.better_than(best)) {
-            best = s;
-            at = origin + d;
-        }
-    }
+    try_start(centroid / double(edges));
     // Then a pattern search from the best of them.
     for (double step = o.first_step * length; step >= o.first_step * length / 64.0; step *= 0.5) {
         for (int moves = 0; moves < 8; ++moves) {
@@ -200,7 +166,7 @@ bool repair_vertex(Mesh& m, const Mesh& original, const VertexFaces& vf, size_t 
     if (at == origin) return false;
     if (a.limit < 0.0) {
         a.faces = quads_near(original, vf, v);
-        a.limit = o.distance_tolerance * local_distance(original, a.faces, a.near, surface) + 1e-12;
+        a.limit = o.distance_tolerance * region_distance(surface.samples(), a.near, original, a.faces) + 1e-12;
     }
     // Onto the scan; if that spoils the gain or strays from the samples, a shorter move is tried.
     for (int shorten = 0; shorten < 4; ++shorten, at = 0.5 * (at + origin)) {
@@ -210,7 +176,7 @@ bool repair_vertex(Mesh& m, const Mesh& original, const VertexFaces& vf, size_t 
                             surface.nearest_distance(on) <= a.gap;
         if (!inside || !score(on).better_than(start)) continue;
         m.vertices[v] = on;
-        if (local_distance(m, a.faces, a.near, surface) <= a.limit) return true;
+        if (region_distance(surface.samples(), a.near, m, a.faces) <= a.limit) return true;
         m.vertices[v] = origin;
     }
     return false;

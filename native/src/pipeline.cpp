@@ -208,9 +208,12 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     UntangleOptions uo;
     uo.threads = options.threads;
     std::unique_ptr<OrientedSamples> oriented;
-    const auto untangle_mesh = [&] {
+    const auto oriented_once = [&]() -> const OrientedSamples& {
         if (!oriented) oriented = std::make_unique<OrientedSamples>(oriented_samples(*surface, uo));
-        const UntangleStats u = untangle(mesh, *surface, *oriented, uo, &progress);
+        return *oriented;
+    };
+    const auto untangle_mesh = [&] {
+        const UntangleStats u = untangle(mesh, *surface, oriented_once(), uo, &progress);
         report.untangled_regions += u.untangled;
         report.folded_faces += u.folded_before;
     };
@@ -254,10 +257,9 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
 
     if (options.repair_corners) {
         clock.begin("corners");
-        if (!oriented) oriented = std::make_unique<OrientedSamples>(oriented_samples(*surface, uo));
-        const CornerRepairStats c =
-            repair_corners(mesh, *surface, reference_normals(mesh, oriented->points, oriented->normals, uo.reference_neighbors),
-                           CornerRepairOptions(), &progress);
+        const OrientedSamples& o = oriented_once();
+        const CornerRepairStats c = repair_corners(
+            mesh, *surface, reference_normals(mesh, o.points, o.normals, uo.reference_neighbors), CornerRepairOptions(), &progress);
         report.corners_bad_before = c.bad_before;
         report.corners_bad_after = c.bad_after;
         clock.end();

@@ -185,8 +185,9 @@ Vec3 quad_normal(const std::vector<Vec3>& v, const Quad& q) {
     return len > 0.0 ? Vec3(n / len) : Vec3::Zero();
 }
 
-double min_corner_sine(const std::vector<Vec3>& v, const Quad& q) {
-    const Vec3 n = quad_normal(v, q);
+double min_corner_sine(const std::vector<Vec3>& v, const Quad& q) { return min_corner_sine(v, q, quad_normal(v, q)); }
+
+double min_corner_sine(const std::vector<Vec3>& v, const Quad& q, const Vec3& n) {
     if (n.isZero()) return -1.0;
     double worst = 1.0;
     for (int k = 0; k < 4; ++k) {
@@ -343,6 +344,24 @@ std::vector<Box3> sample_bounds(const std::vector<Vec3f>& points, const KdTree& 
 
 double point_triangle_distance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
     return (p - closest_on_triangle(p, a, b, c)).norm();
+}
+
+double region_distance(const std::vector<Vec3f>& all, const std::vector<uint32_t>& samples, const Mesh& m,
+                       const std::vector<int32_t>& faces) {
+    if (samples.empty()) return 0.0;
+    const auto& v = m.vertices;
+    double sum = 0.0;
+    for (uint32_t s : samples) {
+        const Vec3 p = all[s].cast<double>();
+        double best = HUGE_VAL;
+        for (int32_t f : faces) {
+            const Quad& q = m.quads[size_t(f)];
+            best = std::min({best, point_triangle_distance(p, v[size_t(q[0])], v[size_t(q[1])], v[size_t(q[2])]),
+                             point_triangle_distance(p, v[size_t(q[0])], v[size_t(q[2])], v[size_t(q[3])])});
+        }
+        sum += best;
+    }
+    return sum / double(samples.size());
 }
 
 SurfaceDistance surface_distance(const std::vector<Vec3f>& samples, const Mesh& mesh, int candidates) {

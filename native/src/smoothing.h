@@ -50,6 +50,9 @@ private:
 //! negative for a reflex (concave) or folded corner; near 0 for a degenerate one (angle near 0 or
 //! 180 degrees). -1 when the quad has no normal (zero-area diagonals).
 double min_corner_sine(const std::vector<Vec3>& vertices, const Quad& q);
+//! The same about a given unit `normal` (the quad's own, computed once by a caller that needs it
+//! too); -1 when it is zero.
+double min_corner_sine(const std::vector<Vec3>& vertices, const Quad& q, const Vec3& normal);
 
 //! Corners whose signed sine is below this count as reflex or near-degenerate (about 10 degrees
 //! off straight or flat).
@@ -102,6 +105,11 @@ struct SurfaceDistance {
 //! diagonal 0-2, like QuadMesh.triangles()): mean and max. Exact for the `candidates` faces whose
 //! centres are nearest to each sample (a tight upper bound in practice).
 SurfaceDistance surface_distance(const std::vector<Vec3f>& samples, const Mesh& mesh, int candidates = 24);
+
+//! Mean distance from the samples `indices` (into `samples`) to the quads `faces` of `mesh`, each
+//! split along its diagonal 0-2; 0 without samples.
+double region_distance(const std::vector<Vec3f>& samples, const std::vector<uint32_t>& indices, const Mesh& mesh,
+                       const std::vector<int32_t>& faces);
 
 //! Distance from `p` to the triangle a b c.
 double point_triangle_distance(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);

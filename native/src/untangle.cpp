@@ -165,24 +165,6 @@ bool bad_face(const std::vector<Vec3>& v, const Quad& q, const Vec3& reference) 
     return n.isZero() || (!reference.isZero() && n.dot(reference) < 0.0) || min_corner_sine(v, q) < kBadCornerSine;
 }
 
-// Mean distance of `samples` (indices) to the region's faces, each split along its diagonal 0-2.
-double region_distance(const std::vector<Vec3f>& all, const std::vector<uint32_t>& samples, const Mesh& m,
-                       const std::vector<int32_t>& faces) {
-    if (samples.empty()) return 0.0;
-    const auto& v = m.vertices;
-    double sum = 0.0;
-    for (uint32_t s : samples) {
-        const Vec3 p = all[s].cast<double>();
-        double best = HUGE_VAL;
-        for (int32_t f : faces) {
-            const Quad& q = m.quads[size_t(f)];
-            best = std::min({best, point_triangle_distance(p, v[size_t(q[0])], v[size_t(q[1])], v[size_t(q[2])]),
-                             point_triangle_distance(p, v[size_t(q[0])], v[size_t(q[2])], v[size_t(q[3])])});
-        }
-        sum += best;
-    }
-    return sum / double(samples.size());
-}
 
 // Re-embeds the region's interior vertices; keeps them only if the region comes out better.
 bool reembed(Mesh& m, const Region& r, const SampleSurface& surface, const std::vector<Vec3>& reference,
