@@ -14,7 +14,9 @@ diagonal), and seconds (the run's total, and what the option adds to the raw run
 
 --sweep: instead, the quality and detail presets at half, once and twice each cloud's face count.
 --clean N: instead, the quality preset with and without repair_corners on the clean synthetic
-clouds of topology_clouds.py (N seeds each, 3000 faces): quads with a bad corner, mean distance.
+clouds of topology_clouds.py (N seeds each, at 2000, 3000 and 4000 faces): quads with a bad corner,
+how many of them are folded or touch a folded quad (facing against the samples' own orientation),
+the folded quads, and the mean distance.
 
 The CGAL clouds come from, in order: --deb, /var/cache/apt/archives/libcgal-demo_*.deb, the
 installed package's /usr/share/doc/libcgal-dev/data.tar.gz, or `apt-get download libcgal-demo`
@@ -265,31 +267,55 @@ def sweep(clouds, truths, repeat):
     return 1 if failed else 0
 
 
+CLEAN_FACES = (2000, 3000, 4000)
+
+
 def clean(seeds):
     """The quality preset with and without the corner repair on the clean synthetic clouds of
-    topology_clouds (5 seeds each, 3000 faces): bad-corner quads per run, and the mean distance."""
+    topology_clouds (SEEDS seeds each, at each of CLEAN_FACES): bad-corner quads per run, how many
+    of them are folded or touch a folded quad, the folded quads (against the samples' own
+    orientation), and the mean distance."""
     import topology_clouds
-    print("| cloud | genus | runs | bad quads, no repair | bad quads | runs with none | mean dist, no repair | mean dist |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("| cloud | genus | faces | runs | bad quads, no repair | bad quads | runs with none | bad at a fold "
+          "| folded quads | mean dist, no repair | mean dist |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     failed = False
+    totals = {}
     for name, make in topology_clouds.SYNTHETIC.items():
-        counts = {False: [], True: []}
-        means = {False: [], True: []}
-        genus = None
-        for seed in range(seeds):
-            points, genus, _ = make(seed=seed)
-            for flag in (False, True):
-                m = scanquad.quad_mesh(points, target_faces=3000, **dict(scanquad.PRESETS["quality"], repair_corners=flag))
-                check = scanquad.check_mesh(m.vertices, m.quads)
-                failed |= not all(check[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward"))
-                quality = api.mesh_quality(points, m.vertices, m.quads)
+        for faces in CLEAN_FACES:
+            counts = {False: [], True: []}
+            means = {False: [], True: []}
+            at_fold = folded = 0
+            genus = None
+            for seed in range(seeds):
+                points, genus, _ = make(seed=seed)
                 diag = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
-                counts[flag].append(int(round(quality["bad_corner_share"] * len(m.quads))))
-                means[flag].append(1000.0 * quality["mean_distance"] / diag)
-        print("| %s | %d | %d | %d | %d | %d | %.3f | %.3f |" % (
-            name, genus, seeds, sum(counts[False]), sum(counts[True]), sum(c == 0 for c in counts[True]),
-            sum(means[False]) / seeds, sum(means[True]) / seeds))
-        sys.stdout.flush()
+                for flag in (False, True):
+                    m = scanquad.quad_mesh(points, target_faces=faces,
+                                           **dict(scanquad.PRESETS["quality"], repair_corners=flag))
+                    check = scanquad.check_mesh(m.vertices, m.quads)
+                    failed |= not all(check[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward"))
+                    quality = api.mesh_quality(points, m.vertices, m.quads, folds=flag)
+                    counts[flag].append(int(round(quality["bad_corner_share"] * len(m.quads))))
+                    means[flag].append(1000.0 * quality["mean_distance"] / diag)
+                    if flag:
+                        at_fold += int(round(quality["bad_at_fold_share"] * len(m.quads)))
+                        folded += int(round(quality["folded_share"] * len(m.quads)))
+            bad = sum(counts[True])
+            none = sum(c == 0 for c in counts[True])
+            t = totals.setdefault(genus, [0, 0, 0, 0])
+            t[0] += seeds
+            t[1] += none
+            t[2] += bad
+            t[3] += at_fold
+            print("| %s | %d | %d | %d | %d | %d | %d | %d | %d | %.3f | %.3f |" % (
+                name, genus, faces, seeds, sum(counts[False]), bad, none, at_fold, folded,
+                sum(means[False]) / seeds, sum(means[True]) / seeds))
+            sys.stdout.flush()
+    print()
+    for genus in sorted(totals):
+        runs, none, bad, at_fold = totals[genus]
+        print("genus %d: %d runs, %d with no bad quad; %d bad quads, %d of them at a fold" % (genus, runs, none, bad, at_fold))
     return 1 if failed else 0
 
 
@@ -303,7 +329,7 @@ def main(argv=None):
                         help="instead: the presets at half, once and twice each cloud's face count")
     parser.add_argument("--clean", type=int, metavar="SEEDS",
                         help="instead: the quality preset with and without repair_corners on the "
-                             "clean synthetic clouds, SEEDS seeds each")
+                             "clean synthetic clouds, SEEDS seeds each at 2000, 3000 and 4000 faces")
     args = parser.parse_args(argv)
     if args.clean:
         return clean(args.clean)

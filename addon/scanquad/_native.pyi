@@ -17,3 +17,6 @@ def quad_mesh(
 
 def check_mesh(vertices: np.ndarray, quads: np.ndarray) -> dict[str, Any]:
     """vertices: #V by 3 float64; quads: #F by 4 int32. Returns the check's dict."""
+
+def mesh_quality(points: np.ndarray, vertices: np.ndarray, quads: np.ndarray, folds: bool = ...) -> dict[str, Any]:
+    """points: #P by 3, vertices: #V by 3 float64; quads: #F by 4 int32. Returns the figures' dict."""

@@ -357,7 +357,7 @@ def check_mesh(vertices, quads) -> dict:
     )
 
 
-def mesh_quality(points, vertices, quads) -> dict:
+def mesh_quality(points, vertices, quads, folds=False) -> dict:
     """Figures of a quad mesh against the samples it was made from (the optimisation benchmark's).
 
     points: #P by 3 samples; vertices: #V by 3; quads: #F by 4 vertex indices.
@@ -365,10 +365,14 @@ def mesh_quality(points, vertices, quads) -> dict:
     signed sine about the quad's normal is below sin 10 degrees), reflex_share (signed sine <= 0),
     worst_corner_sine, valence_deviation (sum of (valence - 4)^2), mean_distance and max_distance
     (from the samples to the quads split along their 0-2 diagonals).
+    With folds=True also folded_share (quads facing against the samples' own orientation, as the
+    untangling judges them; no ground truth needed) and bad_at_fold_share (quads with a bad corner
+    that are folded or share a vertex with a folded quad). The samples' orientation makes it slower.
     """
     native = _load_native()
     return native.mesh_quality(
         np.ascontiguousarray(_as_points(points), dtype=np.float64),
         np.ascontiguousarray(vertices, dtype=np.float64),
         np.ascontiguousarray(quads, dtype=np.int32),
+        bool(folds),
     )

@@ -232,6 +232,24 @@ def test_mesh_quality_figures():
     assert r["mean_distance"] == pytest.approx(0.25) and r["max_distance"] == pytest.approx(0.5)
 
 
+def test_mesh_quality_counts_folds_against_the_samples():
+    pts = sphere(6000)
+    m = scanquad.quad_mesh(pts, target_faces=600, **scanquad.PRESETS["quality"])
+    clean = api.mesh_quality(pts, m.vertices, m.quads, folds=True)
+    assert clean["folded_share"] == 0 and clean["bad_at_fold_share"] == 0
+    assert "folded_share" not in api.mesh_quality(pts, m.vertices, m.quads)  # only when asked
+    # A regular vertex pushed past the opposite corner of one of its quads folds that quad over.
+    valence = np.bincount(m.quads.ravel())
+    f = next(i for i, q in enumerate(m.quads) if valence[q[0]] == 4)
+    p, o = m.quads[f][0], m.quads[f][2]
+    v = m.vertices.copy()
+    v[p] = v[o] + 0.5 * (v[o] - v[p])
+    folded = api.mesh_quality(pts, v, m.quads, folds=True)
+    n = len(m.quads)
+    assert 1 <= round(folded["folded_share"] * n) <= 4
+    assert 1 <= round(folded["bad_at_fold_share"] * n) <= round(folded["bad_corner_share"] * n)
+
+
 def test_untangle_reports_and_keeps_the_faces():
     pts = _bunny()
     plain = scanquad.quad_mesh(pts, target_faces=2000, reduce_singularities=True)
