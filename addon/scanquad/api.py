@@ -242,9 +242,10 @@ def quad_mesh(
                         samples (detail from the scan) instead of only rounding the base mesh.
     untangle:           find folded regions (faces facing against the samples' oriented
                         surface, a pleat where the mesh doubles back) before the smoothing, and
-                        again after a subdivision's projection, and re-embed them fold-free with
-                        the topology unchanged; report["optimisation"]["untangled_regions"]
-                        counts them, ["folded_faces"] the folded faces found.
+                        again after a subdivision's projection, and re-embed them with the
+                        topology unchanged, fold-free or with fewer folds;
+                        report["optimisation"]["untangled_regions"] counts the re-embeddings
+                        kept, ["folded_faces"] the folded faces found.
     repair_corners:     last, move the vertices of quads with a reflex or near-degenerate corner
                         (or folded against the samples) along the scan until the quads around
                         them are well shaped; the count of such quads never grows, and only

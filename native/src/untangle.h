@@ -3,9 +3,9 @@
 // connected sets of faces whose normal points against the surface's (a pleat where the mesh
 // doubles back; it stays closed and consistently oriented, but is geometrically folded). The
 // smoothing cannot undo them, since it refuses moves that flip a face. This stage finds them and
-// re-embeds each one fold-free with its topology unchanged: the boundary of the region stays
-// where it is and the interior vertices take their Tutte (uniform Laplacian) positions, then go
-// back onto the samples. Every guarantee of the mesh (closed, manifold, oriented, quads only,
+// re-embeds each one with its topology unchanged, fold-free or with fewer folds: the boundary of
+// the region stays where it is and the interior vertices take their Tutte (uniform Laplacian)
+// positions, then go back onto the samples. Every guarantee of the mesh (closed, manifold, oriented, quads only,
 // genus, face count) holds by construction.
 #include "orientation.h"
 #include "progress.h"
@@ -30,12 +30,12 @@ struct UntangleStats {
     int64_t folded_before = 0;   //!< faces found folded before the stage
     int64_t folded_after = 0;    //!< and after it
     int64_t regions = 0;         //!< folded regions found (connected, grown)
-    int64_t untangled = 0;       //!< regions re-embedded
+    int64_t untangled = 0;       //!< re-embeddings kept (each leaves fewer folded faces, so at most folded_before)
     // Why tries were rejected (a region rejected once is tried again, grown, and counts twice):
     int64_t not_disk = 0;        //!< the region was no disk, too large, or had no interior vertex
     int64_t bad_boundary = 0;    //!< (tried anyway) the boundary loop, seen in the region's plane, was not simple and counter-clockwise
     int64_t plane_folded = 0;    //!< (tried anyway) Tutte's embedding folded in the plane (the loop was far from convex)
-    int64_t still_folded = 0;    //!< a face of the re-embedded region disagreed with its reference
+    int64_t still_folded = 0;    //!< the re-embedded region had no fewer faces disagreeing with their references
     int64_t more_bad = 0;        //!< the region came out with more bad faces
     int64_t farther = 0;         //!< the region's samples came out farther from it
 };
@@ -65,11 +65,12 @@ std::vector<uint8_t> folded_faces(const Mesh& mesh, const std::vector<Vec3>& ref
 //! boundary loop fixed in 3D, options.projection_rounds projections onto `surface`, then
 //! options.relax_rounds rounds of relaxation on it. The reference normals come from the samples'
 //! own orientation (oriented_normals, reference_normals). A region's new positions are kept only if
-//! every face of the region then agrees with its reference normal, the region has no more bad
+//! fewer of its faces then disagree with their reference normals, the region has no more bad
 //! faces (folded or with a corner below kBadCornerSine) than before, and its nearby samples' mean
-//! distance to it grows by at most options.distance_tolerance; otherwise the region is tried again
-//! grown ring by ring up to options.retry_grow_rings, then left as it was. Only vertex positions
-//! change. Deterministic for any thread count. Throws InvalidInput for negative options.
+//! distance to it grows by at most options.distance_tolerance. While faces of the region stay
+//! folded (kept or not), it is tried again grown ring by ring from them, up to
+//! options.retry_grow_rings. Only vertex positions change. Deterministic for any thread count.
+//! Throws InvalidInput for negative options.
 UntangleStats untangle(Mesh& mesh, const SampleSurface& surface, const UntangleOptions& options = {},
                        Progress* progress = nullptr);
 //! The same with the samples' orientation computed beforehand (oriented_samples of `surface`).
