@@ -8,6 +8,8 @@
 
 #include <pybind11/numpy.h>
 
+#include <algorithm>
+
 namespace py = pybind11;
 
 namespace scanquad::python {
@@ -57,7 +59,7 @@ py::dict quality(const py::array_t<double, py::array::c_style | py::array::force
                 }
             for (const Quad& q : mesh.quads)
                 if (min_corner_sine(mesh.vertices, q) < kBadCornerSine)
-                    bad_at_fold += at_fold[size_t(q[0])] || at_fold[size_t(q[1])] || at_fold[size_t(q[2])] || at_fold[size_t(q[3])];
+                    bad_at_fold += std::any_of(q.begin(), q.end(), [&](int32_t u) { return at_fold[size_t(u)] != 0; });
         }
     }
     const double nf = double(std::max<size_t>(1, mesh.quads.size()));
@@ -78,7 +80,8 @@ py::dict quality(const py::array_t<double, py::array::c_style | py::array::force
 }  // namespace
 
 void bind_optimisation(py::module_& m) {
-    m.def("mesh_quality", &quality, py::arg("points"), py::arg("vertices"), py::arg("quads"), py::arg("folds") = false,
+    m.def("mesh_quality", &quality, py::arg("points"), py::arg("vertices"), py::arg("quads"),
+          py::arg("folds") = false,
           "mesh_quality(points: (P,3), vertices: (V,3), quads: (F,4), folds: bool = False) -> dict");
 }
 
