@@ -76,7 +76,7 @@ def build_parser(presets=("raw", "quality")):
                              "regular (valence-4) vertices; the face count drops a little")
     parser.add_argument("--untangle", action=argparse.BooleanOptionalAction, default=None,
                         help="re-embed folded regions (faces facing against the scan's surface) "
-                             "fold-free before the smoothing; the topology is unchanged")
+                             "before the smoothing, fold-free or with fewer folds; the topology is unchanged")
     parser.add_argument("--repair-corners", action=argparse.BooleanOptionalAction, default=None,
                         help="last, move the vertices of quads with a reflex or nearly flat "
                              "corner along the scan until the quads around them are well shaped")

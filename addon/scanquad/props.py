@@ -217,7 +217,8 @@ def option_properties():
             name="Untangle Folds", default=bool(_default("untangle")),
             update=_mark_custom,
             description="Find folded regions (faces facing against the scan's surface) before "
-                        "the smoothing and re-embed them fold-free; the topology is unchanged"),
+                        "the smoothing and re-embed them, fold-free or with fewer folds; the topology "
+                        "is unchanged"),
         "repair_corners": BoolProperty(
             name="Repair Corners", default=bool(_default("repair_corners")),
             update=_mark_custom,
