@@ -304,7 +304,8 @@ def test_corner_repair_mends_most_bad_quads_of_the_quality_preset(name, seed, fa
 
 @pytest.mark.parametrize("name", ["sphere", "torus", "mug", "two_spheres", "sphere_outliers"])
 def test_quality_preset_leaves_no_bad_corner_on_clean_clouds(name):
-    # 3000 faces, seed 0 (docs/benchmarks.md has 5 seeds of each: 7 bad quads left in 25 runs, from 59).
+    # 3000 faces, seed 0. docs/benchmarks.md has 5 seeds of each at 2000, 3000 and 4000 faces: the
+    # clouds without handles have none in 44 of 45 runs, the torus and the mug in 18 of 30.
     pts = topology_clouds.SYNTHETIC[name](seed=0)[0]
     m = scanquad.quad_mesh(pts, target_faces=3000, **scanquad.PRESETS["quality"])
     assert api.mesh_quality(pts, m.vertices, m.quads)["bad_corner_share"] == 0
