@@ -293,8 +293,8 @@ bool reembed(Mesh& m, const Region& r, const SampleSurface& surface, const std::
         }
     }
     for (int32_t v : r.interior) local[size_t(v)] = -1;
-    // A partial unfolding is kept too (fewer folded faces, none new elsewhere in the region): the
-    // faces still folded are tried again, grown. Measured on clean tori, mugs and double tori
+    // A partial unfolding is kept too (fewer folded faces, no more bad ones, the distance bounded):
+    // the faces still folded are tried again, grown. Measured on clean tori, mugs and double tori
     // (seeds 0-9, 2000 and 4000 faces): 18% fewer folded quads (2421 to 1990) than keeping
     // complete unfoldings only.
     const auto folded_at = [&](const std::vector<Vec3>& positions, int32_t f) {
