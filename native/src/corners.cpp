@@ -184,10 +184,6 @@ bool repair_vertex(Mesh& m, const Mesh& original, const VertexFaces& vf, size_t 
 
 }  // namespace
 
-bool is_folded(const std::vector<Vec3>& v, const Quad& q, const Vec3& reference) {
-    return quad_normal(v, q).dot(reference) < 0.0;
-}
-
 CornerRepairStats repair_corners(Mesh& mesh, const SampleSurface& surface, const std::vector<Vec3>& reference,
                                  const CornerRepairOptions& o, Progress* progress) {
     if (reference.size() != mesh.quads.size()) throw InvalidInput("repair_corners: one reference normal per face");

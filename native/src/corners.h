@@ -31,9 +31,6 @@ struct CornerRepairStats {
     int64_t passes = 0;          //!< passes run
 };
 
-//! Whether quad `q` faces against `reference` (the surface's outward normal there; zero: never).
-bool is_folded(const std::vector<Vec3>& vertices, const Quad& q, const Vec3& reference);
-
 //! Repairs the quads of the closed mesh with a corner below kBadCornerSine (min_corner_sine), given
 //! the #F faces' `reference` normals (untangle.h, reference_normals: the samples' own orientation).
 //! Each pass visits, in index order, the vertices of the bad quads (from the fourth pass on, also
@@ -45,7 +42,7 @@ bool is_folded(const std::vector<Vec3>& vertices, const Quad& q, const Vec3& ref
 //! length and within the radius of its 2k nearest samples (k of `surface`) of where it was before
 //! the stage, inside the box of its quads' other corners in its tangent plane, and near a sample
 //! (no farther than before, or a quarter of that radius). A move is kept only if the quads around
-//! the vertex have no more folded ones (is_folded), then fewer bad ones, or as many and a better
+//! the vertex have no more folded ones (is_folded, untangle.h), then fewer bad ones, or as many and a better
 //! worst corner, and if the mean distance of those samples to the quads near the vertex stays
 //! within options.distance_tolerance of what it was before the stage. So the count of bad quads
 //! never grows. The references stay those given (moves are shorter than an edge). Deterministic; throws

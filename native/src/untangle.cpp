@@ -356,13 +356,14 @@ std::vector<Vec3> reference_normals(const Mesh& mesh, const std::vector<Vec3>& p
     return out;
 }
 
+bool is_folded(const std::vector<Vec3>& v, const Quad& q, const Vec3& reference) {
+    return quad_normal(v, q).dot(reference) < 0.0;  // a zero normal or reference: never
+}
+
 std::vector<uint8_t> folded_faces(const Mesh& mesh, const std::vector<Vec3>& reference) {
     if (reference.size() != mesh.quads.size()) throw InvalidInput("folded_faces: one reference normal per face");
     std::vector<uint8_t> folded(mesh.quads.size(), 0);
-    for (size_t f = 0; f < folded.size(); ++f) {
-        const Vec3 n = quad_normal(mesh.vertices, mesh.quads[f]);
-        folded[f] = !reference[f].isZero() && !n.isZero() && n.dot(reference[f]) < 0.0;
-    }
+    for (size_t f = 0; f < folded.size(); ++f) folded[f] = is_folded(mesh.vertices, mesh.quads[f], reference[f]);
     return folded;
 }
 
@@ -444,9 +445,7 @@ UntangleStats untangle(Mesh& mesh, const SampleSurface& surface, const OrientedS
             } else {
                 std::vector<int32_t> still;
                 for (int32_t f : components[c])
-                    if (!reference[size_t(f)].isZero() &&
-                        quad_normal(mesh.vertices, mesh.quads[size_t(f)]).dot(reference[size_t(f)]) < 0.0)
-                        still.push_back(f);
+                    if (is_folded(mesh.vertices, mesh.quads[size_t(f)], reference[size_t(f)])) still.push_back(f);
                 if (still.empty()) break;
                 faces = grow(mesh, t, still, rings, mark);
             }

@@ -56,7 +56,10 @@ struct OrientedSamples {
 };
 OrientedSamples oriented_samples(const SampleSurface& surface, const UntangleOptions& options = {});
 
-//! Faces (#F flags) whose normal (quad_normal) points against their reference normal.
+//! Whether quad `q` faces against `reference` (the surface's outward normal there; zero: never).
+bool is_folded(const std::vector<Vec3>& vertices, const Quad& q, const Vec3& reference);
+
+//! Faces (#F flags) whose normal (quad_normal) points against their reference normal (is_folded).
 std::vector<uint8_t> folded_faces(const Mesh& mesh, const std::vector<Vec3>& reference);
 
 //! Finds the folded faces, groups them into connected regions grown by options.grow_rings rings
