@@ -3,6 +3,7 @@ settings: it exists, it reaches the API with the right value, presets set it, an
 result the way it should."""
 
 import inspect
+import os
 
 import bpy
 import numpy as np
@@ -10,7 +11,7 @@ import pytest
 
 import scanquad
 from conftest import assert_closed_quads, make_cloud, mesh_arrays, select, sphere_points
-from scanquad import api, operators, props, ui
+from scanquad import api, operators, pointio, props, ui
 
 CHECK_KEYS = ("watertight", "manifold", "oriented", "outward", "quads_only")
 API_QUAD_MESH = api.quad_mesh  # before any test replaces it
@@ -192,6 +193,27 @@ def test_reduce_singularities_raises_the_regular_share(scene):
     assert r0["optimisation"]["singularity_rotations"] == 0
     for key in CHECK_KEYS + ("all_vertices_used", "finite"):
         assert c1[key], key
+
+
+def test_untangle_and_corner_repair_move_vertices_only_on_a_real_scan(scene):
+    # The bundled bunny scan at 2000 faces with the singularity reduction has folds and bad corners.
+    path = os.path.join(os.path.dirname(__file__), "..", "data", "bunny.ply")
+    points = pointio.read_points(path)
+    base = dict(preset="custom", resolution="FACES", target_faces=2000, topology="sphere",
+                rectify_iterations=0, smooth_iterations=0, subdivision_levels=0,
+                reduce_singularities=True)
+    runs = {}
+    for untangle, repair in ((False, False), (True, False), (True, True)):
+        v, q, report, _ = _mesh("Bunny", points, **base, untangle=untangle, repair_corners=repair)
+        runs[untangle, repair] = (v, q, report["optimisation"], api.mesh_quality(points, v, q))
+    (v0, q0, o0, _), (v1, q1, o1, m1), (v2, q2, o2, m2) = runs.values()
+    np.testing.assert_array_equal(q0, q1)  # only positions change
+    np.testing.assert_array_equal(q1, q2)
+    assert not np.allclose(v0, v1) and not np.allclose(v1, v2)
+    assert o0["untangled_regions"] == 0 and 0 < o1["untangled_regions"] <= o1["folded_faces"]
+    assert o1["corners_bad_before"] == 0  # the repair did not run
+    assert o2["corners_bad_after"] < o2["corners_bad_before"]
+    assert m2["bad_corner_share"] < m1["bad_corner_share"]
 
 
 def test_subdivision_multiplies_faces_and_projection_moves_vertices(scene):
