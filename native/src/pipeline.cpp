@@ -190,9 +190,20 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         bounds = sample_bounds(local.points, tree, mesh);
         clock.end();
     }
+    // The samples' orientation depends on the samples only: computed once for the reduction, both
+    // untangling passes and the corner repair.
+    UntangleOptions uo;
+    uo.threads = options.threads;
+    std::unique_ptr<OrientedSamples> oriented;
+    const auto oriented_once = [&]() -> const OrientedSamples& {
+        if (!oriented) oriented = std::make_unique<OrientedSamples>(oriented_samples(*surface, uo));
+        return *oriented;
+    };
     if (options.reduce_singularities) {
         clock.begin("singularities");
         SingularityOptions so;
+        so.oriented = &oriented_once();
+        so.reference_neighbors = uo.reference_neighbors;
         so.target_faces = final_base_faces;
         // Not in adaptive mode: the operations it allows there cut across the flow (bent tube: 83% -> 75% aligned).
         if (options.subdivision_levels > 0 && !options.adaptive) so.corner_floor = kCornerFloor;
@@ -204,14 +215,6 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         if (s.reverted) report.warnings.push_back("the singularity reduction was undone: its result failed the mesh check");
         clock.end();
     }
-    // The samples' orientation depends on the samples only: computed once for both passes.
-    UntangleOptions uo;
-    uo.threads = options.threads;
-    std::unique_ptr<OrientedSamples> oriented;
-    const auto oriented_once = [&]() -> const OrientedSamples& {
-        if (!oriented) oriented = std::make_unique<OrientedSamples>(oriented_samples(*surface, uo));
-        return *oriented;
-    };
     const auto untangle_mesh = [&] {
         const UntangleStats u = untangle(mesh, *surface, oriented_once(), uo, &progress);
         report.untangled_regions += u.untangled;

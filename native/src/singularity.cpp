@@ -1,15 +1,23 @@
 #include "singularity.h"
 
+#include "exceptions.h"
+#include "knn.h"
 #include "mesh_check.h"
 
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <memory>
 
 namespace scanquad {
 namespace {
 
 int64_t dev(int64_t valence) { return (valence - 4) * (valence - 4); }
+
+// Subtracted from a folded quad's collapse cost: folded quads collapse before every other (costs
+// stay far below it). Clean tori and mugs at 2000-4000 faces (seeds 0-4): bad quads 23 to 12,
+// folded quads 196 to 119; the bunny's inward quads (quality preset) 5.4% to 2.8%.
+constexpr double kFoldedFirst = 1000.0;
 
 class Editor {
 public:
@@ -20,6 +28,23 @@ public:
             for (int32_t v : m_.quads[f]) vf_[size_t(v)].push_back(int32_t(f));
         alive_faces_ = int64_t(m_.quads.size());
         bounds_.resize(m_.vertices.size());
+        if (options.oriented && !options.oriented->points.empty()) {
+            if (options.oriented->normals.size() != options.oriented->points.size())
+                throw InvalidInput("reduce_singularities: one oriented normal per oriented sample");
+            oriented_ = std::make_unique<NearestNeighbors>(options.oriented->points);
+            // One sign per piece (reference_normals): the side the quads agree with, area-weighted.
+            double agreement = 0.0;
+            for (const Quad& q : m_.quads)
+                agreement += reference(q).dot((pos(q[2]) - pos(q[0])).cross(pos(q[3]) - pos(q[1])));
+            if (agreement < 0.0) sign_ = -1.0;
+        }
+    }
+
+    // Quads facing against the samples' orientation (0 without it).
+    int64_t folded_count() const {
+        int64_t n = 0;
+        for (size_t f = 0; f < m_.quads.size(); ++f) n += face_alive_[f] && folded(m_.quads[f]);
+        return n;
     }
 
     int64_t valence(int32_t v) const { return int64_t(vf_[size_t(v)].size()); }
@@ -113,6 +138,24 @@ public:
 private:
     const Vec3& pos(int32_t v) const { return m_.vertices[size_t(v)]; }
 
+    // The samples' outward normal about quad q's centre (unit sum of its nearest oriented normals).
+    Vec3 reference(const Quad& q) const {
+        oriented_->knn(0.25 * (pos(q[0]) + pos(q[1]) + pos(q[2]) + pos(q[3])), options_.reference_neighbors, knn_idx_,
+                       knn_d2_);
+        Vec3 sum = Vec3::Zero();
+        for (uint32_t i : knn_idx_) sum += options_.oriented->normals[i];
+        const double len = sum.norm();
+        return len > 0.0 && std::isfinite(len) ? Vec3(sign_ * sum / len) : Vec3::Zero();
+    }
+
+    bool folded(const Quad& q) const { return oriented_ && is_folded(m_.vertices, q, reference(q)); }
+
+    int count_folded(const std::vector<Quad>& quads) const {
+        int n = 0;
+        for (const Quad& q : quads) n += folded(q);
+        return n;
+    }
+
     static int index_in(const Quad& q, int32_t v) {
         for (int k = 0; k < 4; ++k)
             if (q[size_t(k)] == v) return k;
@@ -183,6 +226,7 @@ private:
     }
 
     struct Region {
+        int folded = 0;  // quads facing against the samples' orientation
         double min_sine = 1.0, edge = 0.0, distance = 0.0;
         Vec3 normal = Vec3::Zero();
         std::vector<uint32_t> samples;
@@ -207,17 +251,33 @@ private:
         std::sort(r.samples.begin(), r.samples.end());
         r.samples.erase(std::unique(r.samples.begin(), r.samples.end()), r.samples.end());
         r.distance = region_distance(r.samples, quads);
+        r.folded = count_folded(quads);
         return r;
     }
 
     // Whether the faces after an operation (with the current positions) are acceptable.
     bool folds_nothing(const Region& before, const std::vector<Quad>& quads) const {
+        if (before.folded > 0) return count_folded(quads) < before.folded;
         for (const Quad& q : quads)
             if (!(quad_normal(m_.vertices, q).dot(before.normal) > 0.0)) return false;
-        return true;
+        return count_folded(quads) == 0;
     }
 
     bool acceptable(const Region& before, const std::vector<Quad>& quads) const {
+        // Around folded quads the region's mean normal means little: fewer folded quads is the
+        // test. When later stages repair corners (corner_floor lowered), the corners may get worse
+        // too (clean tori and mugs, quality preset: 12 bad quads left instead of 25); otherwise
+        // they may not (detail preset, armadillo: bad quads 1.1% instead of 0.4%).
+        if (before.folded > 0) {
+            if (!(count_folded(quads) < before.folded)) return false;
+            if (options_.corner_floor >= kBadCornerSine) {
+                double worst = 1.0;
+                for (const Quad& q : quads) worst = std::min(worst, min_corner_sine(m_.vertices, q));
+                if (worst < std::min(before.min_sine, options_.corner_floor)) return false;
+            }
+            return region_distance(before.samples, quads) <= before.distance + options_.distance_tolerance * before.edge;
+        }
+        if (count_folded(quads) > 0) return false;
         double min_sine = 1.0;
         for (const Quad& q : quads) {
             if (!(quad_normal(m_.vertices, q).dot(before.normal) > 0.0)) return false;  // folds
@@ -257,7 +317,8 @@ private:
         double perimeter = 0.0;
         for (int k = 0; k < 4; ++k) perimeter += (pos(q[size_t(k)]) - pos(q[size_t((k + 1) % 4)])).norm();
         const double diagonal = (pos(q[size_t(o)]) - pos(q[size_t(o + 2)])).norm();
-        return double(collapse_delta(q, o)) + options_.diagonal_weight * diagonal / std::max(1e-300, 0.25 * perimeter);
+        return double(collapse_delta(q, o)) + options_.diagonal_weight * diagonal / std::max(1e-300, 0.25 * perimeter) -
+               (folded(q) ? kFoldedFirst : 0.0);
     }
 
     bool try_collapse(int32_t f) {
@@ -475,6 +536,10 @@ private:
     const SampleSurface& surface_;
     std::vector<Box3>& bounds_;
     const SingularityOptions& options_;
+    std::unique_ptr<NearestNeighbors> oriented_;  // the oriented samples (options.oriented), or none
+    double sign_ = 1.0;                           // turns their normals to the quads' side
+    mutable std::vector<uint32_t> knn_idx_;
+    mutable std::vector<double> knn_d2_;
     std::vector<uint8_t> face_alive_;
     std::vector<std::vector<int32_t>> vf_;
     int64_t alive_faces_ = 0;
@@ -500,6 +565,7 @@ int64_t valence_deviation(const Mesh& mesh) {
 
 SingularityStats reduce_singularities(Mesh& mesh, const SampleSurface& surface, std::vector<Box3>& bounds,
                                       const SingularityOptions& options, Progress* progress) {
+    if (options.reference_neighbors < 1) throw InvalidInput("reduce_singularities: reference_neighbors must be at least 1");
     SingularityStats stats;
     stats.deviation_before = stats.deviation_after = valence_deviation(mesh);
     if (mesh.quads.size() <= 6) return stats;
@@ -509,6 +575,7 @@ SingularityStats reduce_singularities(Mesh& mesh, const SampleSurface& surface, 
     stats.faces_before = int64_t(mesh.quads.size());
     {
         Editor editor(mesh, surface, bounds, options);
+        stats.folded_before = editor.folded_count();
         // Helpful operations first; then the cheapest collapses down to the target; then
         // rotations again around what those collapses changed.
         for (int phase = 0; phase < 2; ++phase) {
@@ -522,6 +589,7 @@ SingularityStats reduce_singularities(Mesh& mesh, const SampleSurface& surface, 
             if (options.target_faces <= 0 || editor.faces() <= options.target_faces) break;
             editor.simplify_to(std::max<int64_t>(6, options.target_faces), stats);
         }
+        stats.folded_after = editor.folded_count();
         editor.compact();
     }
     const MeshCheck check_after = check_mesh(mesh);
@@ -529,6 +597,7 @@ SingularityStats reduce_singularities(Mesh& mesh, const SampleSurface& surface, 
         mesh = original;
         bounds = original_bounds;
         stats.reverted = true;
+        stats.folded_after = stats.folded_before;
     }
     stats.deviation_after = valence_deviation(mesh);
     stats.faces_after = int64_t(mesh.quads.size());

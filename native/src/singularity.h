@@ -15,10 +15,13 @@
 // same genus and components (link conditions; no vertex falls below valence 3), and accepted only
 // when it lowers the valence deviation (or, while simplifying to a face count, when it is the
 // cheapest collapse left), folds no face, creates no corner worse than the region
-// had, and does not move the surface away from the samples nearby.
+// had, and does not move the surface away from the samples nearby. Given the samples' own
+// orientation, the operations also remove folded quads (facing against it): they collapse first,
+// and an operation that leaves fewer of them is accepted even with worse corners.
 #include "progress.h"
 #include "smoothing.h"
 #include "types.h"
+#include "untangle.h"
 
 namespace scanquad {
 
@@ -35,6 +38,17 @@ struct SingularityOptions {
     //! before). kBadCornerSine: no new bad corner; lower values trade base corners (which the
     //! subdivision, projection and smoothing mostly repair) for fewer singularities.
     double corner_floor = kBadCornerSine;
+    //! The samples' own orientation (untangle.h, oriented_samples), or null. When given, a quad
+    //! facing against it (is_folded against the unit sum of the normals of the
+    //! reference_neighbors oriented samples nearest to its centre, all turned to the side most
+    //! quads agree with, as reference_normals does) counts as folded: while simplifying, folded
+    //! quads collapse first; an operation on quads of which some are folded is accepted when it
+    //! leaves fewer folded ones and the distance test holds, and, unless corner_floor is below
+    //! kBadCornerSine (the later stages repair corners, not folds), when its worst corner is no
+    //! worse than the region's; any other operation may not fold a quad against it. Must outlive
+    //! the call.
+    const OrientedSamples* oriented = nullptr;
+    int reference_neighbors = 8;
 };
 
 struct SingularityStats {
@@ -43,6 +57,7 @@ struct SingularityStats {
     int64_t relaxed = 0;    //!< times the simplification relaxed its geometric tests to reach the face count
     int64_t passes = 0;
     int64_t deviation_before = 0, deviation_after = 0;  //!< sum of (valence - 4)^2
+    int64_t folded_before = 0, folded_after = 0;        //!< quads facing against options.oriented (0 without it)
     bool reverted = false;  //!< the final check failed and the input mesh was kept (never expected)
 };
 

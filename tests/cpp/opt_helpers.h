@@ -1,5 +1,5 @@
 #pragma once
-// Helpers shared by the optimisation tests (smoothing, singularity, subdivision).
+// Helpers shared by the optimisation tests (smoothing, singularity, subdivision, untangling).
 #include "clouds.h"
 #include "expect_mesh.h"
 #include "mesh_check.h"
@@ -7,6 +7,8 @@
 #include "subdivision.h"
 
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace scanquad::test {
 
@@ -25,6 +27,17 @@ inline Mesh grid_cube(int levels) {
         const Vec3 c = p - Vec3::Constant(0.5);
         p = Vec3::Constant(0.5) + c * (0.5 / c.cwiseAbs().maxCoeff());
     }
+    return m;
+}
+
+//! A cube of 8 by 8 quads per side whose top side has a 3 by 3 block of vertices mirrored across
+//! the block's middle line x = 0.5: the faces inside the block turn over (face the inside of the
+//! cube), the ring around it is pinched; the mesh stays closed and consistently oriented.
+inline Mesh folded_cube() {
+    Mesh m = grid_cube(3);
+    for (Vec3& p : m.vertices)
+        if (std::abs(p.z() - 1.0) < 1e-9 && std::abs(p.x() - 0.5) < 0.2 && std::abs(p.y() - 0.5) < 0.2)
+            p.x() = 1.0 - p.x();
     return m;
 }
 

@@ -2,6 +2,7 @@
 // with its genus and components; the valence deviation goes down; nothing folds.
 #include "singularity.h"
 
+#include "exceptions.h"
 #include "opt_helpers.h"
 
 #include <gtest/gtest.h>
@@ -171,4 +172,71 @@ TEST(Singularity, SimplifyingATorusKeepsItsGenus) {
     EXPECT_FALSE(stats.reverted);
     EXPECT_EQ(t.quads.size(), 170u);
     expect_closed(t, 1);
+}
+
+namespace {
+
+int64_t folded_quads(const Mesh& m, const OrientedSamples& oriented) {
+    int64_t n = 0;
+    for (uint8_t f : folded_faces(m, reference_normals(m, oriented.points, oriented.normals))) n += f;
+    return n;
+}
+
+}  // namespace
+
+TEST(Singularity, GivenTheSamplesOrientationSimplifyingRemovesFoldedQuads) {
+    const std::vector<Vec3f> samples = cube_samples(40000);
+    const SampleSurface surface(samples);
+    const OrientedSamples oriented = oriented_samples(surface);
+    const Mesh folded = folded_cube();
+    const int64_t before = folded_quads(folded, oriented);
+    ASSERT_GE(before, 4);  // the 2 by 2 faces inside the block
+    SingularityOptions o;
+    o.target_faces = 376;  // eight collapses
+    Mesh plain = folded;
+    std::vector<Box3> boxes;
+    reduce_singularities(plain, surface, boxes, o);
+    Mesh m = folded;
+    boxes.clear();
+    o.oriented = &oriented;
+    const SingularityStats stats = reduce_singularities(m, surface, boxes, o);
+    EXPECT_FALSE(stats.reverted);
+    EXPECT_EQ(stats.folded_before, before);
+    EXPECT_EQ(stats.folded_after, folded_quads(m, oriented));
+    EXPECT_LT(stats.folded_after, before);
+    EXPECT_LT(stats.folded_after, folded_quads(plain, oriented));  // the orientation made the difference
+    EXPECT_EQ(m.quads.size(), 376u);
+    expect_closed(m);
+}
+
+TEST(Singularity, GivenTheSamplesOrientationACleanMeshGetsNoFold) {
+    const std::vector<Vec3f> samples = cube_samples(40000);
+    const SampleSurface surface(samples);
+    const OrientedSamples oriented = oriented_samples(surface);
+    Mesh m = grid_cube(3);
+    std::vector<Box3> boxes;
+    SingularityOptions o;
+    o.target_faces = 300;
+    o.oriented = &oriented;
+    const SingularityStats stats = reduce_singularities(m, surface, boxes, o);
+    EXPECT_EQ(stats.folded_before, 0);
+    EXPECT_EQ(stats.folded_after, 0);
+    EXPECT_EQ(folded_quads(m, oriented), 0);
+    EXPECT_EQ(m.quads.size(), 300u);
+    expect_closed(m);
+}
+
+TEST(Singularity, RejectsOrientedSamplesWithoutTheirNormals) {
+    const std::vector<Vec3f> samples = cube_samples(2000);
+    const SampleSurface surface(samples);
+    OrientedSamples oriented = oriented_samples(surface);
+    oriented.normals.pop_back();
+    Mesh m = grid_cube(2);
+    std::vector<Box3> boxes;
+    SingularityOptions o;
+    o.oriented = &oriented;
+    EXPECT_THROW(reduce_singularities(m, surface, boxes, o), InvalidInput);
+    o.oriented = nullptr;
+    o.reference_neighbors = 0;
+    EXPECT_THROW(reduce_singularities(m, surface, boxes, o), InvalidInput);
 }

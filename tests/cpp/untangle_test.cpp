@@ -12,17 +12,6 @@ using namespace scanquad::test;
 
 namespace {
 
-// A cube of 8 by 8 quads per side whose top side has a 3 by 3 block of vertices mirrored across
-// the block's middle line x = 0.5: the faces inside the block turn over (face the inside of the
-// cube), the ring around it is pinched; the mesh stays closed and consistently oriented.
-Mesh folded_cube() {
-    Mesh m = grid_cube(3);
-    for (Vec3& p : m.vertices)
-        if (std::abs(p.z() - 1.0) < 1e-9 && std::abs(p.x() - 0.5) < 0.2 && std::abs(p.y() - 0.5) < 0.2)
-            p.x() = 1.0 - p.x();
-    return m;
-}
-
 int64_t count(const std::vector<uint8_t>& flags) {
     int64_t n = 0;
     for (uint8_t f : flags) n += f;
