@@ -73,7 +73,8 @@ def build_parser(presets=("raw", "quality")):
     parser.add_argument("--reduce-singularities", action=argparse.BooleanOptionalAction,
                         default=None,
                         help="edge rotations and diagonal collapses that raise the share of "
-                             "regular (valence-4) vertices; the face count drops a little")
+                             "regular (valence-4) vertices and remove folded quads (facing "
+                             "against the scan's surface); the face count stays the one asked")
     parser.add_argument("--untangle", action=argparse.BooleanOptionalAction, default=None,
                         help="re-embed folded regions (faces facing against the scan's surface) "
                              "before the smoothing, fold-free or with fewer folds; the topology is unchanged")

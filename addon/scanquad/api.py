@@ -236,8 +236,11 @@ def quad_mesh(
                         keeps the last fill-up quads from spanning wide gaps.
     interconnect_lambda: the lambda of the lambda*m distance threshold of the interconnection.
     reduce_singularities: edge rotations and diagonal collapses (Tarini et al. 2010) after the
-                        fill-up that raise the share of valence-4 vertices; each keeps every
-                        guarantee. Diagonal collapses remove faces, so the count drops a little.
+                        fill-up that raise the share of valence-4 vertices and remove folded
+                        quads (facing against the samples' oriented surface: they collapse
+                        first); each keeps every guarantee. The mesh is built finer and collapsed
+                        back, so the face count is the one asked (below 30 faces a few
+                        collapses may remove faces).
     project_subdivision: move the vertices added by subdivision onto a local fit of the nearest
                         samples (detail from the scan) instead of only rounding the base mesh.
     untangle:           find folded regions (faces facing against the samples' oriented

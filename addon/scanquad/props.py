@@ -212,7 +212,8 @@ def option_properties():
             name="Reduce Singularities", default=bool(_default("reduce_singularities")),
             update=_mark_custom,
             description="Edge rotations and diagonal collapses after the fill-up that raise the "
-                        "share of regular (valence-4) vertices; the face count drops a little"),
+                        "share of regular (valence-4) vertices and remove folded quads; the face "
+                        "count stays the one asked"),
         "untangle": BoolProperty(
             name="Untangle Folds", default=bool(_default("untangle")),
             update=_mark_custom,

@@ -15,9 +15,13 @@ namespace {
 int64_t dev(int64_t valence) { return (valence - 4) * (valence - 4); }
 
 // Subtracted from a folded quad's collapse cost: folded quads collapse before every other (costs
-// stay far below it). Clean tori and mugs at 2000-4000 faces (seeds 0-4): bad quads 23 to 12,
-// folded quads 196 to 119; the bunny's inward quads (quality preset) 5.4% to 2.8%.
+// stay far below it). Clean tori and mugs at 2000-4000 faces (seeds 0-4, quality preset): bad
+// quads 21 to 11, folded quads 177 to 121, against the same tests without this order.
 constexpr double kFoldedFirst = 1000.0;
+// Not when more than this share of the quads is folded: the base is then too coarse for the shape
+// (kitten at 248 faces, quality preset: 40% of its 82-face base), its folds are no local pleats,
+// and collapsing them first costs valence and corners (valence 4 86.4% instead of 89.2%).
+constexpr double kFoldedFirstMostShare = 0.15;
 
 class Editor {
 public:
@@ -39,6 +43,9 @@ public:
             if (agreement < 0.0) sign_ = -1.0;
         }
     }
+
+    // Whether folded quads collapse first while simplifying (kFoldedFirst).
+    void collapse_folded_first(bool on) { folded_first_ = on; }
 
     // Quads facing against the samples' orientation (0 without it).
     int64_t folded_count() const {
@@ -318,7 +325,7 @@ private:
         for (int k = 0; k < 4; ++k) perimeter += (pos(q[size_t(k)]) - pos(q[size_t((k + 1) % 4)])).norm();
         const double diagonal = (pos(q[size_t(o)]) - pos(q[size_t(o + 2)])).norm();
         return double(collapse_delta(q, o)) + options_.diagonal_weight * diagonal / std::max(1e-300, 0.25 * perimeter) -
-               (folded(q) ? kFoldedFirst : 0.0);
+               (folded_first_ && folded(q) ? kFoldedFirst : 0.0);
     }
 
     bool try_collapse(int32_t f) {
@@ -538,6 +545,7 @@ private:
     const SingularityOptions& options_;
     std::unique_ptr<NearestNeighbors> oriented_;  // the oriented samples (options.oriented), or none
     double sign_ = 1.0;                           // turns their normals to the quads' side
+    bool folded_first_ = true;
     mutable std::vector<uint32_t> knn_idx_;
     mutable std::vector<double> knn_d2_;
     std::vector<uint8_t> face_alive_;
@@ -576,6 +584,7 @@ SingularityStats reduce_singularities(Mesh& mesh, const SampleSurface& surface, 
     {
         Editor editor(mesh, surface, bounds, options);
         stats.folded_before = editor.folded_count();
+        editor.collapse_folded_first(double(stats.folded_before) <= kFoldedFirstMostShare * double(stats.faces_before));
         // Helpful operations first; then the cheapest collapses down to the target; then
         // rotations again around what those collapses changed.
         for (int phase = 0; phase < 2; ++phase) {

@@ -42,7 +42,8 @@ struct SingularityOptions {
     //! facing against it (is_folded against the unit sum of the normals of the
     //! reference_neighbors oriented samples nearest to its centre, all turned to the side most
     //! quads agree with, as reference_normals does) counts as folded: while simplifying, folded
-    //! quads collapse first; an operation on quads of which some are folded is accepted when it
+    //! quads collapse first (unless more than 15% of the quads are folded: a base too coarse for
+    //! the shape, whose folds are no local pleats); an operation on quads of which some are folded is accepted when it
     //! leaves fewer folded ones and the distance test holds, and, unless corner_floor is below
     //! kBadCornerSine (the later stages repair corners, not folds), when its worst corner is no
     //! worse than the region's; any other operation may not fold a quad against it. Must outlive
