@@ -238,7 +238,8 @@ def quad_mesh(
     reduce_singularities: edge rotations and diagonal collapses (Tarini et al. 2010) after the
                         fill-up that raise the share of valence-4 vertices and remove folded
                         quads (facing against the samples' oriented surface: they collapse
-                        first); each keeps every guarantee. The mesh is built finer and collapsed
+                        first; report["optimisation"]["singularity_unfolded"] counts those
+                        removed); each keeps every guarantee. The mesh is built finer and collapsed
                         back, so the face count is the one asked (below 30 faces a few
                         collapses may remove faces).
     project_subdivision: move the vertices added by subdivision onto a local fit of the nearest

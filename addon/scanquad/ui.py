@@ -113,6 +113,8 @@ def result_lines(entry):
     moves = [(opt.get(key, 0), word) for key, word in (
         ("singularity_rotations", "rotations"), ("singularity_collapses", "collapses"),
         ("singularity_doublets", "doublets"))]
+    if opt.get("singularity_unfolded", 0) > 0:
+        moves.append((opt["singularity_unfolded"], "folded quads removed"))
     if any(count for count, _ in moves):
         lines.append(("Singularities: " + ", ".join("%d %s" % m for m in moves), "NONE"))
     if opt.get("untangled_regions"):

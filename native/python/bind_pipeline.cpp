@@ -97,6 +97,7 @@ py::dict report_of(const Report& r) {
     optimisation["singularity_vertex_rotations"] = r.singularity_vertex_rotations;
     optimisation["singularity_collapses"] = r.singularity_collapses;
     optimisation["singularity_doublets"] = r.singularity_doublets;
+    optimisation["singularity_unfolded"] = r.singularity_unfolded;
     optimisation["untangled_regions"] = r.untangled_regions;
     optimisation["folded_faces"] = r.folded_faces;
     optimisation["corners_bad_before"] = r.corners_bad_before;

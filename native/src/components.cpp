@@ -310,6 +310,7 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
         report.singularity_vertex_rotations += r.singularity_vertex_rotations;
         report.singularity_collapses += r.singularity_collapses;
         report.singularity_doublets += r.singularity_doublets;
+        report.singularity_unfolded += r.singularity_unfolded;
         report.tiles_reversed += r.tiles_reversed;
         report.untangled_regions += r.untangled_regions;
         report.folded_faces += r.folded_faces;

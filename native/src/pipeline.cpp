@@ -212,6 +212,7 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         report.singularity_vertex_rotations = s.vertex_rotations;
         report.singularity_collapses = s.collapses;
         report.singularity_doublets = s.doublets;
+        report.singularity_unfolded = s.folded_before - s.folded_after;
         if (s.reverted) report.warnings.push_back("the singularity reduction was undone: its result failed the mesh check");
         clock.end();
     }

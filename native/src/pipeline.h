@@ -50,6 +50,7 @@ struct Report {
     int64_t genus_estimate = 0;
     int64_t fillup_unsupported = 0;     //!< fill-up quads far from every sample (data term on)
     int64_t singularity_rotations = 0, singularity_vertex_rotations = 0, singularity_collapses = 0, singularity_doublets = 0;
+    int64_t singularity_unfolded = 0;   //!< folded quads (against the samples' orientation) the reduction removed
     int64_t tiles_reversed = 0;  //!< tiles turned by the orientation before interconnection
     int64_t untangled_regions = 0;      //!< re-embeddings of folded regions kept, each with fewer folds (untangle.h)
     int64_t folded_faces = 0;           //!< faces found folded before the untangling

@@ -162,9 +162,12 @@ def test_result_lines_tell_what_the_optimisation_mended():
     entry = {"name": "S", "object": None, "options": {},
              "report": {"faces": 100, "vertices": 102, "seconds": {"total": 0.5},
                         "optimisation": {"untangled_regions": 3, "folded_faces": 12,
-                                         "corners_bad_before": 10, "corners_bad_after": 2}}}
+                                         "corners_bad_before": 10, "corners_bad_after": 2,
+                                         "singularity_rotations": 5, "singularity_collapses": 7,
+                                         "singularity_unfolded": 4}}}
     text = [t for t, _ in ui.result_lines(entry)]
     assert "Folds untangled: 3 regions (12 folded quads found)" in text, text
+    assert "Singularities: 5 rotations, 7 collapses, 0 doublets, 4 folded quads removed" in text, text
     assert "Poor corners mended: 8 of 10 quads" in text, text
     entry["report"]["optimisation"] = {}
     text = [t for t, _ in ui.result_lines(entry)]

@@ -305,11 +305,28 @@ def test_corner_repair_mends_most_bad_quads_of_the_quality_preset(name, seed, fa
 @pytest.mark.parametrize("name", ["sphere", "torus", "mug", "two_spheres", "sphere_outliers"])
 def test_quality_preset_leaves_no_bad_corner_on_clean_clouds(name):
     # 3000 faces, seed 0. docs/benchmarks.md has 5 seeds of each at 2000, 3000 and 4000 faces: the
-    # clouds without handles have none in 44 of 45 runs, the torus and the mug in 18 of 30.
+    # clouds without handles have none in 45 of 45 runs, the torus and the mug in 24 of 30.
     pts = topology_clouds.SYNTHETIC[name](seed=0)[0]
     m = scanquad.quad_mesh(pts, target_faces=3000, **scanquad.PRESETS["quality"])
     assert api.mesh_quality(pts, m.vertices, m.quads)["bad_corner_share"] == 0
     assert api.mesh_quality(pts, m.vertices, m.quads)["reflex_share"] == 0
+
+
+def test_quality_reduction_collapses_folded_quads_on_a_torus():
+    # Seed 4 at 3000 faces: the fill-up webs the inner ring with wide quads, 16 of them folded, which
+    # no re-embedding unfolds. Measured: the reduction removes 12 folded quads, and the untangling
+    # then finds 31 (both passes) where it found 60 when the reduction ignored folds.
+    pts = topology_clouds.SYNTHETIC["torus"](seed=4)[0]
+    m = scanquad.quad_mesh(pts, target_faces=3000, **scanquad.PRESETS["quality"])
+    c = scanquad.check_mesh(m.vertices, m.quads)
+    assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
+    assert c["genus"] == 1 and len(m.quads) == 3000
+    opt = m.report["optimisation"]
+    assert opt["singularity_unfolded"] >= 8 and opt["singularity_collapses"] > 0
+    assert opt["folded_faces"] < 60
+    # The reduction alone judges folds too (it orients the samples itself): measured 20 removed.
+    plain = scanquad.quad_mesh(pts, target_faces=3000, reduce_singularities=True)
+    assert plain.report["optimisation"]["singularity_unfolded"] >= 10
 
 
 def test_corner_repair_makes_no_spikes_on_a_needle():
