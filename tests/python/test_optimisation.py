@@ -262,14 +262,20 @@ def test_untangle_reports_and_keeps_the_faces():
     assert np.array_equal(m.quads, plain.quads)
 
 
+def _quality_torus(seed, faces):
+    """A clean torus cloud meshed with the quality preset, checked against the SPEC guarantees."""
+    pts = topology_clouds.SYNTHETIC["torus"](seed=seed)[0]
+    m = scanquad.quad_mesh(pts, target_faces=faces, **scanquad.PRESETS["quality"])
+    c = scanquad.check_mesh(m.vertices, m.quads)
+    assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
+    assert c["genus"] == 1 and len(m.quads) == faces
+    return pts, m
+
+
 def test_untangle_keeps_partial_unfoldings():
     # Measured on this torus with the quality preset: when only complete unfoldings were kept, 39
     # quads stayed folded (against the samples' orientation) and 11 had a bad corner; none and 1 now.
-    pts = topology_clouds.SYNTHETIC["torus"](seed=1)[0]
-    m = scanquad.quad_mesh(pts, target_faces=4000, **scanquad.PRESETS["quality"])
-    c = scanquad.check_mesh(m.vertices, m.quads)
-    assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
-    assert c["genus"] == 1 and len(m.quads) == 4000
+    pts, m = _quality_torus(1, 4000)
     q = api.mesh_quality(pts, m.vertices, m.quads, folds=True)
     assert round(q["folded_share"] * 4000) <= 5 and round(q["bad_corner_share"] * 4000) <= 3
     opt = m.report["optimisation"]
@@ -316,11 +322,7 @@ def test_quality_reduction_collapses_folded_quads_on_a_torus():
     # Seed 4 at 3000 faces: the fill-up webs the inner ring with wide quads, 16 of them folded, which
     # no re-embedding unfolds. Measured: the reduction removes 12 folded quads, and the untangling
     # then finds 31 (both passes) where it found 60 when the reduction ignored folds.
-    pts = topology_clouds.SYNTHETIC["torus"](seed=4)[0]
-    m = scanquad.quad_mesh(pts, target_faces=3000, **scanquad.PRESETS["quality"])
-    c = scanquad.check_mesh(m.vertices, m.quads)
-    assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
-    assert c["genus"] == 1 and len(m.quads) == 3000
+    pts, m = _quality_torus(4, 3000)
     opt = m.report["optimisation"]
     assert opt["singularity_unfolded"] >= 8 and opt["singularity_collapses"] > 0
     assert opt["folded_faces"] < 60
