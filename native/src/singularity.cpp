@@ -274,7 +274,7 @@ private:
         // Around folded quads the region's mean normal means little: fewer folded quads is the
         // test. When later stages repair corners (corner_floor lowered), the corners may get worse
         // too (clean tori and mugs, quality preset: 12 bad quads left instead of 25); otherwise
-        // they may not (detail preset, armadillo: bad quads 1.1% instead of 0.4%).
+        // they may not (detail preset, armadillo: bad quads 0.5% where they were 1.1% without the test).
         if (before.folded > 0) {
             if (!(count_folded(quads) < before.folded)) return false;
             if (options_.corner_floor >= kBadCornerSine) {
