@@ -75,8 +75,10 @@ public:
         while (alive_faces_ > target) {
             candidates.clear();
             for (int32_t f = 0; f < int32_t(m_.quads.size()); ++f)
-                if (face_alive_[size_t(f)])
-                    for (int o = 0; o < 2; ++o) candidates.push_back({collapse_cost(f, o), f, o});
+                if (face_alive_[size_t(f)]) {
+                    const double priority = fold_priority(m_.quads[size_t(f)]);  // one lookup for both diagonals
+                    for (int o = 0; o < 2; ++o) candidates.push_back({shape_cost(f, o) - priority, f, o});
+                }
             std::sort(candidates.begin(), candidates.end(), [](const Candidate& x, const Candidate& y) {
                 return x.cost != y.cost ? x.cost < y.cost : x.face != y.face ? x.face < y.face : x.diagonal < y.diagonal;
             });
@@ -145,14 +147,11 @@ public:
 private:
     const Vec3& pos(int32_t v) const { return m_.vertices[size_t(v)]; }
 
-    // The samples' outward normal about quad q's centre (unit sum of its nearest oriented normals).
+    // The samples' outward normal about quad q's centre, as reference_normals finds it.
     Vec3 reference(const Quad& q) const {
-        oriented_->knn(0.25 * (pos(q[0]) + pos(q[1]) + pos(q[2]) + pos(q[3])), options_.reference_neighbors, knn_idx_,
-                       knn_d2_);
-        Vec3 sum = Vec3::Zero();
-        for (uint32_t i : knn_idx_) sum += options_.oriented->normals[i];
-        const double len = sum.norm();
-        return len > 0.0 && std::isfinite(len) ? Vec3(sign_ * sum / len) : Vec3::Zero();
+        return sign_ * oriented_normal_at(*oriented_, options_.oriented->normals,
+                                          0.25 * (pos(q[0]) + pos(q[1]) + pos(q[2]) + pos(q[3])),
+                                          options_.reference_neighbors, knn_idx_, knn_d2_);
     }
 
     bool folded(const Quad& q) const { return oriented_ && is_folded(m_.vertices, q, reference(q)); }
@@ -319,14 +318,19 @@ private:
     }
 
     // Valence-deviation change plus the diagonal's length in the quad's mean edge lengths.
-    double collapse_cost(int32_t f, int o) const {
+    double shape_cost(int32_t f, int o) const {
         const Quad& q = m_.quads[size_t(f)];
         double perimeter = 0.0;
         for (int k = 0; k < 4; ++k) perimeter += (pos(q[size_t(k)]) - pos(q[size_t((k + 1) % 4)])).norm();
         const double diagonal = (pos(q[size_t(o)]) - pos(q[size_t(o + 2)])).norm();
-        return double(collapse_delta(q, o)) + options_.diagonal_weight * diagonal / std::max(1e-300, 0.25 * perimeter) -
-               (folded_first_ && folded(q) ? kFoldedFirst : 0.0);
+        return double(collapse_delta(q, o)) + options_.diagonal_weight * diagonal / std::max(1e-300, 0.25 * perimeter);
     }
+
+    // What a folded quad's collapse cost is lowered by (kFoldedFirst), 0 for the others.
+    double fold_priority(const Quad& q) const { return folded_first_ && folded(q) ? kFoldedFirst : 0.0; }
+
+    // The cost simplification ranks collapses by: folded quads first, then the shape cost.
+    double collapse_cost(int32_t f, int o) const { return shape_cost(f, o) - fold_priority(m_.quads[size_t(f)]); }
 
     bool try_collapse(int32_t f) {
         if (alive_faces_ <= 6) return false;

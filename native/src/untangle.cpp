@@ -331,6 +331,15 @@ bool reembed(Mesh& m, const Region& r, const SampleSurface& surface, const std::
 
 }  // namespace
 
+Vec3 oriented_normal_at(const NearestNeighbors& index, const std::vector<Vec3>& normals, const Vec3& p, int neighbors,
+                        std::vector<uint32_t>& idx, std::vector<double>& d2) {
+    index.knn(p, neighbors, idx, d2);
+    Vec3 sum = Vec3::Zero();
+    for (uint32_t i : idx) sum += normals[i];
+    const double len = sum.norm();
+    return len > 0.0 && std::isfinite(len) ? Vec3(sum / len) : Vec3::Zero();
+}
+
 std::vector<Vec3> reference_normals(const Mesh& mesh, const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
                                     int neighbors) {
     if (neighbors < 1) throw InvalidInput("reference_normals: neighbors must be at least 1");
@@ -343,12 +352,7 @@ std::vector<Vec3> reference_normals(const Mesh& mesh, const std::vector<Vec3>& p
     std::vector<double> d2;
     double agreement = 0.0;
     for (size_t f = 0; f < nf; ++f) {
-        index.knn(centre(mesh.vertices, mesh.quads[f]), neighbors, idx, d2);
-        Vec3 sum = Vec3::Zero();
-        for (uint32_t i : idx) sum += normals[i];
-        const double len = sum.norm();
-        if (!(len > 0.0) || !std::isfinite(len)) continue;
-        out[f] = sum / len;
+        out[f] = oriented_normal_at(index, normals, centre(mesh.vertices, mesh.quads[f]), neighbors, idx, d2);
         agreement += out[f].dot(area_normal(mesh.vertices, mesh.quads[f]));
     }
     if (agreement < 0.0)

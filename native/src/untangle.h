@@ -7,6 +7,7 @@
 // the region stays where it is and the interior vertices take their Tutte (uniform Laplacian)
 // positions, then go back onto the samples. Every guarantee of the mesh (closed, manifold, oriented, quads only,
 // genus, face count) holds by construction.
+#include "knn.h"
 #include "orientation.h"
 #include "progress.h"
 #include "smoothing.h"
@@ -39,6 +40,12 @@ struct UntangleStats {
     int64_t more_bad = 0;        //!< the region came out with more bad faces
     int64_t farther = 0;         //!< the region's samples came out farther from it
 };
+
+//! The unit sum of the `normals` of the `neighbors` oriented points nearest to `p` (`index` holds
+//! the points), zero where they cancel: the samples' outward normal about p, up to one sign per
+//! piece. `idx` and `d2` are scratch.
+Vec3 oriented_normal_at(const NearestNeighbors& index, const std::vector<Vec3>& normals, const Vec3& p, int neighbors,
+                        std::vector<uint32_t>& idx, std::vector<double>& d2);
 
 //! Reference normals of the #F faces of the closed quad mesh, without ground truth: the #N
 //! `points` carry consistently oriented `normals` (orientation.h, oriented_normals); a face's
