@@ -11,6 +11,10 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(SCANQUAD_WERROR "Treat warnings as errors" ON)
 option(SCANQUAD_TESTS "Build the C++ tests" ON)
+# Batches of sources compiled as one unit, so that Eigen, nanoflann, pybind11 and GoogleTest are
+# instantiated once per batch: the sanitizer build from scratch took 0.70 of the time on 2 cores
+# (178 s against 253 s). Two batches per large target, one per core. OFF: an edit rebuilds one file.
+option(SCANQUAD_UNITY "Compile each target's sources in unity batches" ON)
 set(SCANQUAD_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined")
 
 set(SCANQUAD_ADDON_DIR ${CMAKE_SOURCE_DIR}/addon/scanquad)
@@ -69,6 +73,9 @@ add_library(scanquad_core STATIC
   native/src/subdivision.cpp
   native/src/point_io.cpp)
 target_include_directories(scanquad_core PUBLIC native/src)
+set_target_properties(scanquad_core PROPERTIES UNITY_BUILD ${SCANQUAD_UNITY} UNITY_BUILD_BATCH_SIZE 10)
+# Its index type lives in an anonymous namespace that GCC refuses inside another file's unit.
+set_source_files_properties(native/src/knn.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 # Eigen and the standard headers every stage uses, compiled once (they dominate the build time).
 target_precompile_headers(scanquad_core PRIVATE <Eigen/Dense> <algorithm> <cmath> <cstdint> <vector>)
 target_link_libraries(scanquad_core PUBLIC Eigen3::Eigen PRIVATE nanoflann::nanoflann OpenSubdiv::osdCPU)
@@ -85,6 +92,7 @@ pybind11_add_module(scanquad_native
   native/python/bind_optimisation.cpp
   native/python/bind_io.cpp)
 target_link_libraries(scanquad_native PRIVATE scanquad_core)
+set_target_properties(scanquad_native PROPERTIES UNITY_BUILD ${SCANQUAD_UNITY} UNITY_BUILD_BATCH_SIZE 0)
 target_compile_options(scanquad_native PRIVATE ${SCANQUAD_WARNINGS})
 set_target_properties(scanquad_native PROPERTIES
   OUTPUT_NAME _native
@@ -110,6 +118,7 @@ if(SCANQUAD_TESTS)
     add_executable(scanquad_tests ${SCANQUAD_TEST_SOURCES})
     target_link_libraries(scanquad_tests PRIVATE scanquad_core GTest::gtest GTest::gtest_main)
     target_compile_options(scanquad_tests PRIVATE ${SCANQUAD_WARNINGS})
+    set_target_properties(scanquad_tests PROPERTIES UNITY_BUILD ${SCANQUAD_UNITY} UNITY_BUILD_BATCH_SIZE 11)
     target_precompile_headers(scanquad_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <algorithm> <cmath> <vector>)
     include(GoogleTest)
     gtest_discover_tests(scanquad_tests DISCOVERY_TIMEOUT 60)

@@ -5,6 +5,7 @@
 #include "input.h"
 #include "knn.h"
 #include "mesh_check.h"
+#include "union_find.h"
 
 #include <algorithm>
 #include <array>
@@ -16,20 +17,6 @@
 
 namespace scanquad {
 namespace {
-
-struct UnionFind {
-    std::vector<uint32_t> parent;
-    explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0u); }
-    uint32_t find(uint32_t x) {
-        while (parent[x] != x) x = parent[x] = parent[parent[x]];
-        return x;
-    }
-    void unite(uint32_t a, uint32_t b) {
-        a = find(a);
-        b = find(b);
-        if (a != b) parent[std::max(a, b)] = std::min(a, b);  // the smallest index is the root
-    }
-};
 
 double median(std::vector<double> v) {
     if (v.empty()) return 0.0;
@@ -129,7 +116,7 @@ Components find_components(const std::vector<Vec3f>& points, const ComponentOpti
     const double cell = 0.5 * out.link_radius;
     const CellIndex cells = index_cells(points, cell);
     const size_t nc = cells.keys.size();
-    UnionFind sets(nc);
+    UnionFind<uint32_t> sets(nc);
     for (size_t c = 0; c < nc; ++c) {
         const auto& a = cells.at[c];
         for (int64_t dz = 0; dz <= 1; ++dz)
@@ -176,7 +163,7 @@ Components find_components(const std::vector<Vec3f>& points, const ComponentOpti
     // within about fragment_gap link radii of it is part of the same object seen through a gap in
     // the scan (a foot beyond a shadowed ankle): it joins that neighbour. Neighbours: kept pieces
     // in 26-adjacent cells of fragment_gap link radii.
-    UnionFind joined(kept.size());
+    UnionFind<uint32_t> joined(kept.size());
     if (kept.size() > 1 && options.fragment_gap > 0.0) {
         const double coarse = options.fragment_gap * out.link_radius;
         std::vector<std::pair<uint64_t, uint32_t>> occupied;  // (coarse cell, kept piece)

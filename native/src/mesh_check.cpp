@@ -1,5 +1,7 @@
 #include "mesh_check.h"
 
+#include "union_find.h"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -7,20 +9,6 @@
 
 namespace scanquad {
 namespace {
-
-struct UnionFind {
-    std::vector<int64_t> parent;
-    explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
-    int64_t find(int64_t x) {
-        while (parent[size_t(x)] != x) x = parent[size_t(x)] = parent[size_t(parent[size_t(x)])];
-        return x;
-    }
-    void unite(int64_t a, int64_t b) {
-        a = find(a);
-        b = find(b);
-        if (a != b) parent[size_t(std::max(a, b))] = std::min(a, b);
-    }
-};
 
 struct HalfEdge {
     int32_t lo, hi;      // undirected key
@@ -89,7 +77,7 @@ MeshCheck check_mesh(const Vec3* v, int64_t nv, const Quad* q, int64_t nq) {
         }
     }
     std::sort(hes.begin(), hes.end());
-    UnionFind corners{size_t(4 * nq)}, parts{size_t(nv)};
+    UnionFind<int64_t> corners{size_t(4 * nq)}, parts{size_t(nv)};
     for (size_t s = 0; s < hes.size();) {
         size_t e = s;
         while (e < hes.size() && hes[e].lo == hes[s].lo && hes[e].hi == hes[s].hi) ++e;

@@ -99,6 +99,13 @@ inline std::vector<Vec3> noisy(std::vector<Vec3> p, double sigma, uint64_t seed 
     return p;
 }
 
+//! The points p turned by the rotation R (about the origin).
+inline std::vector<Vec3> rotated(const std::vector<Vec3>& p, const Eigen::Matrix3d& R) {
+    std::vector<Vec3> out(p.size());
+    for (size_t i = 0; i < p.size(); ++i) out[i] = R * p[i];
+    return out;
+}
+
 inline std::vector<Vec3f> to_float(const std::vector<Vec3>& p) {
     std::vector<Vec3f> out(p.size());
     for (size_t i = 0; i < p.size(); ++i) out[i] = p[i].cast<float>();

@@ -33,12 +33,6 @@ std::vector<Vec3> cube_references(const Mesh& m) {
     return out;
 }
 
-int64_t bad_quads(const Mesh& m) {
-    int64_t n = 0;
-    for (const Quad& q : m.quads) n += min_corner_sine(m.vertices, q) < kBadCornerSine;
-    return n;
-}
-
 int64_t folded_quads(const Mesh& m) {
     const std::vector<Vec3> ref = cube_references(m);
     int64_t n = 0;

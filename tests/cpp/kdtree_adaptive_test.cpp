@@ -34,12 +34,6 @@ int depth_of(const KdTree& t, int32_t id) {
     return d;
 }
 
-std::vector<Vec3> rotated(const std::vector<Vec3>& p, const Eigen::Matrix3d& R) {
-    std::vector<Vec3> out(p.size());
-    for (size_t i = 0; i < p.size(); ++i) out[i] = R * p[i];
-    return out;
-}
-
 // The structure every adaptive tree has, with quantile splits along each node's own direction.
 void expect_well_formed_adaptive(const KdTree& t, const std::vector<Vec3f>& pts, int64_t tiles) {
     ASSERT_EQ(t.nodes.size(), size_t(8 * tiles - 1));

@@ -4,6 +4,7 @@
 #include "expect_mesh.h"
 #include "mesh_check.h"
 #include "pipeline.h"
+#include "smoothing.h"
 #include "subdivision.h"
 
 #include <gtest/gtest.h>
@@ -46,6 +47,13 @@ inline std::vector<Vec3f> cube_samples(int64_t n) {
     std::vector<Vec3> p = cube_surface(n, 0.5);
     for (Vec3& q : p) q += Vec3::Constant(0.5);
     return to_float(p);
+}
+
+//! Quads whose worst corner's sine is below `floor` (by default: reflex or near-degenerate).
+inline int64_t bad_quads(const Mesh& m, double floor = kBadCornerSine) {
+    int64_t n = 0;
+    for (const Quad& q : m.quads) n += min_corner_sine(m.vertices, q) < floor;
+    return n;
 }
 
 inline std::vector<int> valences(const Mesh& m) {

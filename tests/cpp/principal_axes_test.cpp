@@ -19,12 +19,6 @@ Eigen::Matrix3d some_rotation(double angle = 0.7, const Vec3& axis = Vec3(1, 2, 
     return Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
 }
 
-std::vector<Vec3> rotated(const std::vector<Vec3>& p, const Eigen::Matrix3d& R) {
-    std::vector<Vec3> out(p.size());
-    for (size_t i = 0; i < p.size(); ++i) out[i] = R * p[i];
-    return out;
-}
-
 double degrees_between_lines(const Vec3& a, const Vec3& b) {
     return std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) * 180.0 / M_PI;
 }

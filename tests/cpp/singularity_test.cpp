@@ -30,12 +30,6 @@ void rotate_edge(Mesh& m, size_t f1, int k) {
     FAIL() << "no twin face";
 }
 
-int64_t bad_quads(const Mesh& m) {
-    int64_t n = 0;
-    for (const Quad& q : m.quads) n += min_corner_sine(m.vertices, q) < 0.0;
-    return n;
-}
-
 }  // namespace
 
 TEST(Singularity, ValenceDeviationOfACube) {
@@ -131,7 +125,7 @@ TEST(Singularity, PipelineLowersDeviationAndKeepsEveryGuarantee) {
         EXPECT_TRUE(check.outward || check.flat);
         EXPECT_EQ(m.vertices.size(), m.quads.size() + 2);
         EXPECT_LE(valence_deviation(m), valence_deviation(raw));
-        EXPECT_LE(bad_quads(m), bad_quads(raw) + 1);
+        EXPECT_LE(bad_quads(m, 0.0), bad_quads(raw, 0.0) + 1);
         EXPECT_TRUE(r.warnings.empty()) << r.warnings.front();
         // Deterministic.
         const Mesh again = run_pipeline(c.points, o);

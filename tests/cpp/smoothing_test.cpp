@@ -11,16 +11,6 @@
 using namespace scanquad;
 using namespace scanquad::test;
 
-namespace {
-
-int64_t bad_quads(const Mesh& m) {
-    int64_t n = 0;
-    for (const Quad& q : m.quads) n += min_corner_sine(m.vertices, q) < kBadCornerSine;
-    return n;
-}
-
-}  // namespace
-
 TEST(SampleSurface, ProjectsOntoAPlaneAndASphere) {
     const std::vector<Vec3f> flat = to_float(flat_square(4000));
     const SampleSurface plane(flat);
