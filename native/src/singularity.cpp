@@ -311,6 +311,111 @@ private:
         return true;
     }
 
+public:
+    // A vertex of valence 2 always leaves a flat or reflex corner, and where its edge neighbours
+    // have valence 3 no operation above removes it. Its two quads with the third quads of those
+    // neighbours form a disc bounded by four edges; the disc is retiled as a quad inside a quad:
+    // four new vertices of valence 3 halfway from the ring's centre to its corners (on the samples'
+    // fit), five faces. Only the link conditions are tested: such doublets sit in pleats, where no
+    // placement passes the geometric tests, and the untangling, smoothing and corner repair place
+    // the vertices (with the tests: 1 of 3 retiled on clean tori and mugs, quality preset; without:
+    // all). Returns the faces added (5 minus the disc's), 0 when the disc is no such.
+    int64_t retile_doublet(int32_t v) {
+        if (valence(v) != 2) return 0;
+        const int32_t f1 = vf_[size_t(v)][0], f2 = vf_[size_t(v)][1];
+        std::vector<int32_t> patch{f1, f2};
+        const Quad& q1 = m_.quads[size_t(f1)];
+        const int k = index_in(q1, v);
+        for (int32_t w : {q1[size_t((k + 1) % 4)], q1[size_t((k + 3) % 4)]})
+            if (valence(w) == 3)
+                for (int32_t g : vf_[size_t(w)]) patch.push_back(g);
+        std::sort(patch.begin(), patch.end());
+        patch.erase(std::unique(patch.begin(), patch.end()), patch.end());
+        const auto in_patch = [&](int32_t g) { return std::binary_search(patch.begin(), patch.end(), g); };
+        // The ring: the patch's edges without their twin in it, as one cycle of four vertices.
+        std::vector<std::pair<int32_t, int32_t>> boundary;
+        for (int32_t g : patch)
+            for (int e = 0; e < 4; ++e) {
+                const int32_t x = m_.quads[size_t(g)][size_t(e)], y = m_.quads[size_t(g)][size_t((e + 1) % 4)];
+                bool twin = false;
+                for (int32_t h : vf_[size_t(y)]) {
+                    if (!in_patch(h)) continue;
+                    const int l = index_in(m_.quads[size_t(h)], y);
+                    twin |= m_.quads[size_t(h)][size_t((l + 1) % 4)] == x;
+                }
+                if (!twin) boundary.emplace_back(x, y);
+            }
+        if (boundary.size() != 4) return 0;
+        std::array<int32_t, 4> ring{boundary[0].first, -1, -1, -1};
+        for (int i = 1; i <= 4; ++i) {
+            int32_t next = -1;
+            for (const auto& [x, y] : boundary)
+                if (x == ring[size_t(i - 1)]) next = next < 0 ? y : -2;
+            if (next < 0 || (i < 4 && std::find(ring.begin(), ring.begin() + i, next) != ring.begin() + i)) return 0;
+            if (i < 4) ring[size_t(i)] = next;
+            else if (next != ring[0]) return 0;
+        }
+        // Every other vertex of the patch lies inside it: all its faces are the patch's.
+        Box3 box;
+        for (int32_t g : patch) {
+            for (int32_t u : m_.quads[size_t(g)]) {
+                if (std::find(ring.begin(), ring.end(), u) != ring.end()) continue;
+                for (int32_t h : vf_[size_t(u)])
+                    if (!in_patch(h)) return 0;
+                box.extend(bounds_[size_t(u)]);
+            }
+        }
+        // Each ring vertex keeps two faces of the disc and at least valence 3.
+        for (int32_t r : ring) {
+            int64_t inside = 0;
+            for (int32_t g : vf_[size_t(r)]) inside += in_patch(g);
+            if (valence(r) - inside + 2 < 3) return 0;
+        }
+        const Vec3 centre = 0.25 * (pos(ring[0]) + pos(ring[1]) + pos(ring[2]) + pos(ring[3]));
+        const int32_t first = int32_t(m_.vertices.size());
+        for (int32_t r : ring) {
+            const Vec3 half = 0.5 * (centre + pos(r));
+            Vec3 projected;
+            surface_.project(half, projected);
+            if (!box.isEmpty()) projected = projected.cwiseMax(box.min()).cwiseMin(box.max());
+            m_.vertices.push_back(projected.allFinite() ? projected : half);
+        }
+        std::vector<Quad> new_quads{{first, first + 1, first + 2, first + 3}};
+        for (int32_t i = 0; i < 4; ++i)
+            new_quads.push_back({ring[size_t(i)], ring[size_t((i + 1) % 4)], first + (i + 1) % 4, first + i});
+        vf_.resize(m_.vertices.size());
+        bounds_.resize(m_.vertices.size(), box);
+        for (size_t j = 0; j < new_quads.size(); ++j) {
+            if (j < patch.size()) {
+                set_face(patch[j], new_quads[j]);
+                continue;
+            }
+            m_.quads.push_back(new_quads[j]);
+            face_alive_.push_back(1);
+            ++alive_faces_;
+            for (int32_t u : new_quads[j]) vf_[size_t(u)].push_back(int32_t(m_.quads.size() - 1));
+        }
+        return int64_t(new_quads.size() - patch.size());
+    }
+
+    // The editable state, to undo a step that could not reach the face count.
+    struct State {
+        Mesh mesh;
+        std::vector<Box3> bounds;
+        std::vector<uint8_t> face_alive;
+        std::vector<std::vector<int32_t>> vf;
+        int64_t alive_faces;
+    };
+    State state() const { return {m_, bounds_, face_alive_, vf_, alive_faces_}; }
+    void restore(State s) {
+        m_ = std::move(s.mesh);
+        bounds_ = std::move(s.bounds);
+        face_alive_ = std::move(s.face_alive);
+        vf_ = std::move(s.vf);
+        alive_faces_ = s.alive_faces;
+    }
+
+private:
     int64_t collapse_delta(const Quad& q, int o) const {
         const int32_t a = q[size_t(o)], b = q[size_t(o + 1)], c = q[size_t(o + 2)], d = q[size_t((o + 3) % 4)];
         return dev(valence(a) + valence(c) - 2) - dev(valence(a)) - dev(valence(c)) + dev(valence(b) - 1) -
@@ -601,6 +706,22 @@ SingularityStats reduce_singularities(Mesh& mesh, const SampleSurface& surface, 
             }
             if (options.target_faces <= 0 || editor.faces() <= options.target_faces) break;
             editor.simplify_to(std::max<int64_t>(6, options.target_faces), stats);
+        }
+        // Doublets left: retiled, then the face count restored (all undone if it cannot be).
+        const int32_t vertices = int32_t(mesh.vertices.size());
+        bool doublets = false;
+        for (int32_t v = 0; v < vertices; ++v) doublets |= editor.valence(v) == 2;
+        if (doublets) {
+            const SingularityStats plain = stats;
+            auto undo = editor.state();
+            int64_t retiled = 0;
+            for (int32_t v = 0; v < vertices; ++v)
+                if (editor.valence(v) == 2 && editor.retile_doublet(v) > 0) ++retiled;
+            stats.doublets += retiled;
+            if (options.target_faces > 0 && !editor.simplify_to(std::max<int64_t>(6, options.target_faces), stats)) {
+                editor.restore(std::move(undo));
+                stats = plain;
+            }
         }
         stats.folded_after = editor.folded_count();
         editor.compact();

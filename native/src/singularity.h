@@ -9,7 +9,10 @@
 //   minus two, the other two corners lose one);
 // - vertex rotation: every edge at a vertex turns one step about it (its edge neighbours lose one
 //   valence, its diagonal neighbours gain one);
-// - doublet removal: a vertex of valence 2 is removed and its two quads merged.
+// - doublet removal: a vertex of valence 2 is removed and its two quads merged;
+// - doublet retiling, for the doublets left at the end (their edge neighbours have valence 3): the
+//   disc of four edges around such a vertex becomes a quad inside a quad, and collapses elsewhere
+//   restore the face count.
 //
 // Each operation is checked to keep the mesh closed, manifold, oriented and quad-only with the
 // same genus and components (link conditions; no vertex falls below valence 3), and accepted only
@@ -17,7 +20,9 @@
 // cheapest collapse left), folds no face, creates no corner worse than the region
 // had, and does not move the surface away from the samples nearby. Given the samples' own
 // orientation, the operations also remove folded quads (facing against it): they collapse first,
-// and an operation that leaves fewer of them is accepted even with worse corners.
+// and an operation that leaves fewer of them is accepted even with worse corners. The retiling is
+// tested for the link conditions only: a valence-2 vertex leaves a bad corner whatever its place,
+// and the later stages (untangling, smoothing, corner repair) place the new vertices.
 #include "progress.h"
 #include "smoothing.h"
 #include "types.h"
@@ -53,7 +58,8 @@ struct SingularityOptions {
 };
 
 struct SingularityStats {
-    int64_t rotations = 0, vertex_rotations = 0, collapses = 0, doublets = 0;
+    int64_t rotations = 0, vertex_rotations = 0, collapses = 0;
+    int64_t doublets = 0;   //!< vertices of valence 2 removed or retiled
     int64_t faces_before = 0, faces_after = 0;
     int64_t relaxed = 0;    //!< times the simplification relaxed its geometric tests to reach the face count
     int64_t passes = 0;

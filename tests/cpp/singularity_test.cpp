@@ -95,6 +95,75 @@ TEST(Singularity, KeepsTheGenusOfATorus) {
     expect_closed(t, 1);
 }
 
+// One quad (p0 p1 p2 p3) of the grid cube's top side replaced by a pillow: the vertex v of valence 2
+// between a and b of valence 3, all three inside the quad; removing v would leave a and b at 2.
+Mesh pillow_cube(int32_t& doublet) {
+    Mesh m = grid_cube(2);
+    size_t top = m.quads.size();
+    for (size_t f = 0; f < m.quads.size() && top == m.quads.size(); ++f) {
+        bool inside = true;
+        for (int32_t v : m.quads[f]) {
+            const Vec3& p = m.vertices[size_t(v)];
+            inside &= std::abs(p.z() - 1.0) < 1e-9 && std::min(p.x(), p.y()) > 0.2 && std::max(p.x(), p.y()) < 0.8;
+        }
+        if (inside) top = f;
+    }
+    EXPECT_LT(top, m.quads.size());
+    const Quad q = m.quads[top];
+    const auto at = [&](double s, double t) {  // bilinear in the quad: s along p0-p1, t along p0-p3
+        const Vec3 &p0 = m.vertices[size_t(q[0])], &p1 = m.vertices[size_t(q[1])], &p3 = m.vertices[size_t(q[3])];
+        return Vec3(p0 + s * (p1 - p0) + t * (p3 - p0));
+    };
+    const int32_t v = int32_t(m.vertices.size()), a = v + 1, b = v + 2;
+    m.vertices.push_back(at(0.5, 0.5));
+    m.vertices.push_back(at(0.6, 0.4));
+    m.vertices.push_back(at(0.4, 0.6));
+    const int32_t d = q[0], x = q[1], c = q[2], y = q[3];
+    m.quads[top] = {v, a, c, b};
+    m.quads.push_back({v, b, d, a});
+    m.quads.push_back({c, a, d, x});
+    m.quads.push_back({d, b, c, y});
+    doublet = v;
+    return m;
+}
+
+TEST(Singularity, RetilesADoubletAndKeepsTheFaceCount) {
+    int32_t doublet = -1;
+    const Mesh pillow = pillow_cube(doublet);
+    expect_closed(pillow);
+    ASSERT_EQ(valences(pillow)[size_t(doublet)], 2);
+    const int64_t faces = int64_t(pillow.quads.size());
+    const std::vector<Vec3f> samples = cube_samples(30000);
+    const SampleSurface surface(samples);
+    for (int passes : {0, 60}) {  // 0: no sweep, so the retiling alone removes the doublet
+        SCOPED_TRACE(passes);
+        SingularityOptions o;
+        o.max_passes = passes;
+        o.target_faces = faces;  // the retiling adds a face, a collapse elsewhere takes it
+        Mesh m = pillow;
+        std::vector<Box3> boxes;
+        const SingularityStats stats = reduce_singularities(m, surface, boxes, o);
+        EXPECT_FALSE(stats.reverted);
+        EXPECT_EQ(int64_t(m.quads.size()), faces);
+        EXPECT_EQ(boxes.size(), m.vertices.size());
+        for (int v : valences(m)) EXPECT_GE(v, 3);
+        EXPECT_LT(stats.deviation_after, stats.deviation_before);
+        expect_closed(m);
+        if (passes == 0) {
+            EXPECT_EQ(stats.doublets, 1);
+            EXPECT_EQ(stats.collapses, 1);
+            // Without a face count to keep, the disc keeps its fifth face.
+            Mesh free = pillow;
+            boxes.clear();
+            o.target_faces = 0;
+            EXPECT_EQ(reduce_singularities(free, surface, boxes, o).doublets, 1);
+            EXPECT_EQ(int64_t(free.quads.size()), faces + 1);
+            for (int v : valences(free)) EXPECT_GE(v, 3);
+            expect_closed(free);
+        }
+    }
+}
+
 struct NamedCloud {
     const char* name;
     std::vector<Vec3> points;

@@ -262,10 +262,10 @@ def test_untangle_reports_and_keeps_the_faces():
     assert np.array_equal(m.quads, plain.quads)
 
 
-def _quality_torus(seed, faces):
-    """A clean torus cloud meshed with the quality preset, checked against the SPEC guarantees."""
+def _meshed_torus(seed, faces, preset="quality"):
+    """A clean torus cloud meshed with a preset, checked against the SPEC guarantees."""
     pts = topology_clouds.SYNTHETIC["torus"](seed=seed)[0]
-    m = scanquad.quad_mesh(pts, target_faces=faces, **scanquad.PRESETS["quality"])
+    m = scanquad.quad_mesh(pts, target_faces=faces, **scanquad.PRESETS[preset])
     c = scanquad.check_mesh(m.vertices, m.quads)
     assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
     assert c["genus"] == 1 and len(m.quads) == faces
@@ -275,11 +275,26 @@ def _quality_torus(seed, faces):
 def test_untangle_keeps_partial_unfoldings():
     # Measured on this torus with the quality preset: when only complete unfoldings were kept, 39
     # quads stayed folded (against the samples' orientation) and 11 had a bad corner; none and 1 now.
-    pts, m = _quality_torus(1, 4000)
+    pts, m = _meshed_torus(1, 4000)
     q = api.mesh_quality(pts, m.vertices, m.quads, folds=True)
     assert round(q["folded_share"] * 4000) <= 5 and round(q["bad_corner_share"] * 4000) <= 3
     opt = m.report["optimisation"]
     assert 0 < opt["untangled_regions"] <= opt["folded_faces"]
+
+
+@pytest.mark.parametrize("preset,seed,faces", [
+    ("quality", 3, 2000),  # measured before the retiling: one vertex of valence 2, one bad quad
+    ("detail", 4, 4000),   # three and three
+])
+def test_the_reduction_leaves_no_vertex_of_valence_two(preset, seed, faces):
+    # A valence-2 vertex always leaves a flat or reflex corner; where its neighbours have valence 3
+    # the reduction retiles the disc around it and keeps the face count.
+    pts, m = _meshed_torus(seed, faces, preset)
+    valence = np.bincount(m.quads.ravel(), minlength=len(m.vertices))
+    assert valence.min() >= 3
+    assert m.report["optimisation"]["singularity_doublets"] >= 1
+    q = api.mesh_quality(pts, m.vertices, m.quads)
+    assert round(q["bad_corner_share"] * faces) == 0
 
 
 @pytest.mark.parametrize("name,seed,faces", [
@@ -322,7 +337,7 @@ def test_quality_reduction_collapses_folded_quads_on_a_torus():
     # Seed 4 at 3000 faces: the fill-up webs the inner ring with wide quads, 16 of them folded, which
     # no re-embedding unfolds. Measured: the reduction removes 12 folded quads, and the untangling
     # then finds 31 (both passes) where it found 60 when the reduction ignored folds.
-    pts, m = _quality_torus(4, 3000)
+    pts, m = _meshed_torus(4, 3000)
     opt = m.report["optimisation"]
     assert opt["singularity_unfolded"] >= 8 and opt["singularity_collapses"] > 0
     assert opt["folded_faces"] < 60
