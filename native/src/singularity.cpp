@@ -318,8 +318,8 @@ public:
     // four new vertices of valence 3 halfway from the ring's centre to its corners (on the samples'
     // fit), five faces. Only the link conditions are tested: such doublets sit in pleats, where no
     // placement passes the geometric tests, and the untangling, smoothing and corner repair place
-    // the vertices (with the tests: 1 of 3 retiled on clean tori and mugs, quality preset; without:
-    // all). Returns the faces added (5 minus the disc's), 0 when the disc is no such.
+    // the vertices (clean tori, quality preset: none of 3 retiled with the tests, 2 with a fold test
+    // alone, all without). Returns the faces added (5 minus the disc's), 0 when the disc is no such.
     int64_t retile_doublet(int32_t v) {
         if (valence(v) != 2) return 0;
         const int32_t f1 = vf_[size_t(v)][0], f2 = vf_[size_t(v)][1];
