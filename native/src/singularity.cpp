@@ -18,9 +18,10 @@ int64_t dev(int64_t valence) { return (valence - 4) * (valence - 4); }
 // stay far below it). Clean tori and mugs at 2000-4000 faces (seeds 0-4, quality preset): bad
 // quads 21 to 11, folded quads 177 to 121, against the same tests without this order.
 constexpr double kFoldedFirst = 1000.0;
-// Not when more than this share of the quads is folded: the base is then too coarse for the shape
-// (kitten at 248 faces, quality preset: 40% of its 82-face base), its folds are no local pleats,
-// and collapsing them first costs valence and corners (valence 4 86.4% instead of 89.2%).
+// Not when more than this share of the quads is folded, nor the doublet retiling: the base is then
+// too coarse for the shape (kitten at 248 faces, quality preset: 40% of its 82-face base), its
+// folds are no local pleats, and collapsing them first costs valence and corners (valence 4 86.4%
+// instead of 89.2%).
 constexpr double kFoldedFirstMostShare = 0.15;
 
 class Editor {
@@ -693,7 +694,8 @@ SingularityStats reduce_singularities(Mesh& mesh, const SampleSurface& surface, 
     {
         Editor editor(mesh, surface, bounds, options);
         stats.folded_before = editor.folded_count();
-        editor.collapse_folded_first(double(stats.folded_before) <= kFoldedFirstMostShare * double(stats.faces_before));
+        const bool local_folds = double(stats.folded_before) <= kFoldedFirstMostShare * double(stats.faces_before);
+        editor.collapse_folded_first(local_folds);
         // Helpful operations first; then the cheapest collapses down to the target; then
         // rotations again around what those collapses changed.
         for (int phase = 0; phase < 2; ++phase) {
@@ -707,10 +709,12 @@ SingularityStats reduce_singularities(Mesh& mesh, const SampleSurface& surface, 
             if (options.target_faces <= 0 || editor.faces() <= options.target_faces) break;
             editor.simplify_to(std::max<int64_t>(6, options.target_faces), stats);
         }
-        // Doublets left: retiled, then the face count restored (all undone if it cannot be).
+        // Doublets left: retiled, then the face count restored (all undone if it cannot be). Not on
+        // a base too coarse for the shape (the hippo at 248 faces, quality preset: valence 4 91.2%
+        // to 90.0% and bad corners 0.8% to 1.2% with the retiling; the clean clouds gain as much).
         const int32_t vertices = int32_t(mesh.vertices.size());
         bool doublets = false;
-        for (int32_t v = 0; v < vertices; ++v) doublets |= editor.valence(v) == 2;
+        for (int32_t v = 0; v < vertices && local_folds; ++v) doublets |= editor.valence(v) == 2;
         if (doublets) {
             const SingularityStats plain = stats;
             auto undo = editor.state();

@@ -12,7 +12,7 @@
 // - doublet removal: a vertex of valence 2 is removed and its two quads merged;
 // - doublet retiling, for the doublets left at the end (their edge neighbours have valence 3): the
 //   disc of four edges around such a vertex becomes a quad inside a quad, and collapses elsewhere
-//   restore the face count.
+//   restore the face count (not when more than 15% of the quads are folded: see below).
 //
 // Each operation is checked to keep the mesh closed, manifold, oriented and quad-only with the
 // same genus and components (link conditions; no vertex falls below valence 3), and accepted only
