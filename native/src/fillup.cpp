@@ -60,25 +60,40 @@ public:
     }
     //! The ids in cells within `radius` of p, each once, in a fixed order (cell by cell, then in
     //! the order they entered their cell).
+    //! When the radius spans far more cells than are filled (a radius many cells wide, from a
+    //! pathological cloud), every filled cell is visited instead, in key order: a superset.
     void near(const Vec3& p, double radius, std::vector<int32_t>& out) {
         out.clear();
         const auto lo = coord(p - Vec3::Constant(radius)), hi = coord(p + Vec3::Constant(radius));
+        double span = 1.0;
+        for (int i = 0; i < 3; ++i) span *= double(hi[size_t(i)]) - double(lo[size_t(i)]) + 1.0;
+        if (!(span <= std::max(4096.0, 4.0 * double(cells_.size())))) {
+            std::vector<uint64_t> keys;
+            keys.reserve(cells_.size());
+            for (const auto& cell : cells_) keys.push_back(cell.first);
+            std::sort(keys.begin(), keys.end());
+            for (uint64_t k : keys) collect(k, cells_.find(k)->second, out);
+            return;
+        }
         for (int64_t x = lo[0]; x <= hi[0]; ++x)
             for (int64_t y = lo[1]; y <= hi[1]; ++y)
                 for (int64_t z = lo[2]; z <= hi[2]; ++z) {
                     const uint64_t k = key({x, y, z});
                     const auto it = cells_.find(k);
-                    if (it == cells_.end()) continue;
-                    std::vector<int32_t>& ids = it->second;
-                    size_t kept = 0;
-                    for (int32_t id : ids)
-                        if (where_[size_t(id)] == k + 1) ids[kept++] = id;  // drops the stale entries
-                    ids.resize(kept);
-                    out.insert(out.end(), ids.begin(), ids.end());
+                    if (it != cells_.end()) collect(k, it->second, out);
                 }
     }
 
 private:
+    // Appends the ids still in cell k, dropping its stale entries.
+    void collect(uint64_t k, std::vector<int32_t>& ids, std::vector<int32_t>& out) const {
+        size_t kept = 0;
+        for (int32_t id : ids)
+            if (where_[size_t(id)] == k + 1) ids[kept++] = id;
+        ids.resize(kept);
+        out.insert(out.end(), ids.begin(), ids.end());
+    }
+
     std::array<int64_t, 3> coord(const Vec3& p) const {
         return {int64_t(std::floor(p.x() / cell_)), int64_t(std::floor(p.y() / cell_)), int64_t(std::floor(p.z() / cell_))};
     }
