@@ -313,9 +313,10 @@ private:
     }
 
 public:
-    // A vertex of valence 2 always leaves a flat or reflex corner, and where its edge neighbours
-    // have valence 3 no operation above removes it. Its two quads with the third quads of those
-    // neighbours form a disc bounded by four edges; the disc is retiled as a quad inside a quad:
+    // A vertex of valence 2 always leaves a flat or reflex corner. Where an edge neighbour has
+    // valence 3 (or the removal fails its tests, or the face count is already the target), no
+    // operation above removes it. Its two quads with the third quads of its valence-3 neighbours
+    // form a disc bounded by four edges; the disc is retiled as a quad inside a quad:
     // four new vertices of valence 3 halfway from the ring's centre to its corners (on the samples'
     // fit), five faces. Only the link conditions are tested: such doublets sit in pleats, where no
     // placement passes the geometric tests, and the untangling, smoothing and corner repair place
@@ -711,7 +712,8 @@ SingularityStats reduce_singularities(Mesh& mesh, const SampleSurface& surface, 
         }
         // Doublets left: retiled, then the face count restored (all undone if it cannot be). Not on
         // a base too coarse for the shape (the hippo at 248 faces, quality preset: valence 4 91.2%
-        // to 90.0% and bad corners 0.8% to 1.2% with the retiling; the clean clouds gain as much).
+        // to 90.0% and bad corners 0.8% to 1.2% with the retiling; the clean clouds' figures are
+        // the same with this rule and without it).
         const int32_t vertices = int32_t(mesh.vertices.size());
         bool doublets = false;
         for (int32_t v = 0; v < vertices && local_folds; ++v) doublets |= editor.valence(v) == 2;
@@ -719,8 +721,7 @@ SingularityStats reduce_singularities(Mesh& mesh, const SampleSurface& surface, 
             const SingularityStats plain = stats;
             auto undo = editor.state();
             int64_t retiled = 0;
-            for (int32_t v = 0; v < vertices; ++v)
-                if (editor.valence(v) == 2 && editor.retile_doublet(v) > 0) ++retiled;
+            for (int32_t v = 0; v < vertices; ++v) retiled += editor.retile_doublet(v) > 0;
             stats.doublets += retiled;
             if (options.target_faces > 0 && !editor.simplify_to(std::max<int64_t>(6, options.target_faces), stats)) {
                 editor.restore(std::move(undo));

@@ -10,7 +10,7 @@
 // - vertex rotation: every edge at a vertex turns one step about it (its edge neighbours lose one
 //   valence, its diagonal neighbours gain one);
 // - doublet removal: a vertex of valence 2 is removed and its two quads merged;
-// - doublet retiling, for the doublets left at the end (their edge neighbours have valence 3): the
+// - doublet retiling, for the doublets left at the end (mostly next to a valence-3 vertex): the
 //   disc of four edges around such a vertex becomes a quad inside a quad, and collapses elsewhere
 //   restore the face count (not when more than 15% of the quads are folded: see below).
 //
