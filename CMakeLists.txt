@@ -40,14 +40,15 @@ if(SCANQUAD_SANITIZE)
   add_link_options(-fsanitize=${SCANQUAD_SANITIZE})
 endif()
 # libFuzzer harnesses (native/fuzz/, docs/robustness.md): clang only; everything in this build
-# gets coverage, ASan and UBSan; the targets fuzz_pipeline and fuzz_readers link libFuzzer.
+# gets coverage, ASan and UBSan (with float-cast-overflow, which clang leaves out of "undefined");
+# the targets fuzz_pipeline and fuzz_readers link libFuzzer.
 option(SCANQUAD_FUZZ "Build the libFuzzer harnesses (needs clang)" OFF)
 if(SCANQUAD_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "SCANQUAD_FUZZ needs clang: configure with -DCMAKE_CXX_COMPILER=clang++")
   endif()
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined,float-cast-overflow -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 
 # The core: one file pair per stage of the paper.

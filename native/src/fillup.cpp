@@ -95,7 +95,15 @@ private:
     }
 
     std::array<int64_t, 3> coord(const Vec3& p) const {
-        return {int64_t(std::floor(p.x() / cell_)), int64_t(std::floor(p.y() / cell_)), int64_t(std::floor(p.z() / cell_))};
+        return {index(p.x()), index(p.y()), index(p.z())};
+    }
+    // Clamped (NaN to the low end): a cell far smaller than the coordinates would overflow the
+    // cast. The keys wrap at 2^21 cells anyway, and the callers test the distances.
+    int64_t index(double x) const {
+        constexpr int64_t far = int64_t(1) << 40;
+        const double i = std::floor(x / cell_);
+        if (!(i >= -double(far))) return -far;
+        return i <= double(far) ? int64_t(i) : far;
     }
     static uint64_t key(const std::array<int64_t, 3>& c) {
         const uint64_t m = (uint64_t(1) << 21) - 1;

@@ -139,7 +139,7 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     if (options.rectify_iterations > 0) {
         std::vector<Eigen::Matrix3d> frames;  // adaptive: each tile's own axes (empty: world axes)
         const std::vector<Eigen::AlignedBox3d> bounds = tile_frame_bounds(local.points, tree, frames);
-        rectify_tiles(mesh.vertices, tile_quads, options.rectify_iterations, &bounds, &frames);
+        rectify_tiles(mesh.vertices, tile_quads, options.rectify_iterations, &bounds, &frames, &progress);
     }
     clock.end();
 

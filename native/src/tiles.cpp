@@ -58,7 +58,8 @@ std::vector<Eigen::AlignedBox3d> tile_frame_bounds(const std::vector<Vec3f>& poi
 }
 
 void rectify_tiles(std::vector<Vec3>& vertices, const std::vector<Quad>& tiles, int iterations,
-                   const std::vector<Eigen::AlignedBox3d>* bounds, const std::vector<Eigen::Matrix3d>* frames) {
+                   const std::vector<Eigen::AlignedBox3d>* bounds, const std::vector<Eigen::Matrix3d>* frames,
+                   Progress* progress) {
     const bool oriented = frames && !frames->empty();
     if (oriented && frames->size() != tiles.size())
         throw InvalidInput("rectify_tiles: frames must hold one rotation per tile, or none");
@@ -97,6 +98,7 @@ void rectify_tiles(std::vector<Vec3>& vertices, const std::vector<Quad>& tiles, 
                 }
             }
         }
+        if (progress) progress->update(double(it + 1) / double(iterations));
     }
 }
 

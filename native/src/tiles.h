@@ -2,6 +2,7 @@
 // Section 3.3 of the paper: the four leaves of each tile node form one quad, ordered as the one of
 // the three possible quads with the smallest perimeter.
 #include "kdtree.h"
+#include "progress.h"
 #include "types.h"
 
 #include <Eigen/Geometry>
@@ -23,9 +24,10 @@ std::vector<Quad> build_tiles(const KdTree& tree, const std::vector<Vec3>& verti
 //! With `frames` too (#T rotations, not empty), box t is in the coordinates of frame t (a point p
 //! is inside when frames[t]^T p is), so a tile of an adaptive tree stays in its samples' box
 //! along its own axes instead of being pushed along the world axes.
+//! With `progress`, each round reports its fraction (and a cancel lands between rounds).
 void rectify_tiles(std::vector<Vec3>& vertices, const std::vector<Quad>& tiles, int iterations,
                    const std::vector<Eigen::AlignedBox3d>* bounds = nullptr,
-                   const std::vector<Eigen::Matrix3d>* frames = nullptr);
+                   const std::vector<Eigen::Matrix3d>* frames = nullptr, Progress* progress = nullptr);
 
 //! #T boxes: the bounding box of each tile node's samples (tile t of tree.tile_nodes).
 std::vector<Eigen::AlignedBox3d> tile_bounds(const std::vector<Vec3f>& points, const KdTree& tree);

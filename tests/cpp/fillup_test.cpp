@@ -224,3 +224,20 @@ TEST(FillUp, DegenerateLoopsFallBackAndStayValid) {
     EXPECT_EQ(st.quads_added, 0);
     EXPECT_EQ(closed.quads.size(), 6u);
 }
+
+TEST(FillUp, BridgeGridTakesAnyGap) {
+    // The bridges' cell grid with cells far smaller than the coordinates (a cast that overflowed)
+    // or far wider than the mesh: its cell indices are clamped, and the tube still closes.
+    for (double gap : {1e-310, 1e-3, 1e300}) {
+        Mesh m = tube(8, 3);
+        std::vector<Vec3f> samples;
+        for (const Vec3& p : m.vertices) samples.push_back(p.cast<float>());
+        FillUpOptions o;
+        o.samples = &samples;
+        o.bridges = true;
+        o.bridge_max_gap = gap;
+        SCOPED_TRACE(gap);
+        const FillUpStats st = fill_up(m, open_loops(m), o);
+        expect_closed(m, st.bridges_merged, 1, /*outward=*/false);
+    }
+}

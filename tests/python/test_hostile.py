@@ -231,6 +231,22 @@ def test_cancel_at_every_stage(options):
         assert calls[-1] == stage  # stopped at that stage's first call, ran nothing after it
 
 
+def test_a_long_rectification_reports_progress_and_cancels_between_rounds():
+    # The API's most rounds (1000) on 5000 tiles: measured 0.3 s in the rectification, which
+    # reported no progress between its start and its end; a callback now stops it between rounds.
+    seen = []
+
+    def cancel_mid_rectification(stage, fraction):
+        seen.append((stage, fraction))
+        return not (stage == "tiles" and 0.0 < fraction < 1.0)
+
+    with pytest.raises(scanquad.Cancelled):
+        scanquad.quad_mesh(sphere(100000), target_faces=20000, rectify_iterations=1000,
+                           progress=cancel_mid_rectification)
+    stage, fraction = seen[-1]
+    assert stage == "tiles" and 0.0 < fraction < 1.0, seen[-3:]
+
+
 def test_a_progress_callback_that_raises_stops_the_run():
     def boom(stage, fraction):
         if stage == "fillup":
