@@ -295,6 +295,10 @@ def test_the_reduction_leaves_no_vertex_of_valence_two(preset, seed, faces):
     assert m.report["optimisation"]["singularity_doublets"] >= 1
     q = api.mesh_quality(pts, m.vertices, m.quads)
     assert round(q["bad_corner_share"] * faces) == 0
+    # The retiling and the collapses after it are deterministic, whatever the thread count.
+    for threads in (1, 2):
+        again = scanquad.quad_mesh(pts, target_faces=faces, threads=threads, **scanquad.PRESETS[preset])
+        assert np.array_equal(m.quads, again.quads) and np.array_equal(m.vertices, again.vertices)
 
 
 @pytest.mark.parametrize("name,seed,faces", [
