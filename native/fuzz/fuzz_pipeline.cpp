@@ -299,6 +299,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     } catch (...) {
         finding("a non-std exception");
     }
+    if (verbose) {  // where a slow input spends its time
+        std::fprintf(stderr, "faces=%lld seconds:", (long long)mesh.quads.size());
+        for (const auto& [stage, seconds] : report.seconds) std::fprintf(stderr, " %s=%.3f", stage.c_str(), seconds);
+        std::fprintf(stderr, "\n");
+    }
     check_guarantees(mesh, report, !options.topology_auto && !options.fill_bridges);
     if (twice) {  // guarantee 6, across thread counts too
         Mesh again;

@@ -243,18 +243,25 @@ private:
     Region measure(const std::vector<Quad>& quads) const {
         Region r;
         int64_t edges = 0;
-        std::vector<uint32_t> idx;
+        std::vector<int32_t> corners;
         for (const Quad& q : quads) {
             r.min_sine = std::min(r.min_sine, min_corner_sine(m_.vertices, q));
             r.normal += quad_normal(m_.vertices, q);
             for (int k = 0; k < 4; ++k) {
                 r.edge += (pos(q[size_t(k)]) - pos(q[size_t((k + 1) % 4)])).norm();
                 ++edges;
-                surface_.nearest(pos(q[size_t(k)]), 6, idx);
-                r.samples.insert(r.samples.end(), idx.begin(), idx.end());
+                corners.push_back(q[size_t(k)]);
             }
         }
         r.edge /= double(std::max<int64_t>(1, edges));
+        // Each corner's samples once (most corners are shared by several of the quads).
+        std::sort(corners.begin(), corners.end());
+        corners.erase(std::unique(corners.begin(), corners.end()), corners.end());
+        std::vector<uint32_t> idx;
+        for (int32_t v : corners) {
+            surface_.nearest(pos(v), 6, idx);
+            r.samples.insert(r.samples.end(), idx.begin(), idx.end());
+        }
         std::sort(r.samples.begin(), r.samples.end());
         r.samples.erase(std::unique(r.samples.begin(), r.samples.end()), r.samples.end());
         r.distance = region_distance(r.samples, quads);

@@ -232,7 +232,7 @@ def test_cancel_at_every_stage(options):
 
 
 def test_a_long_rectification_reports_progress_and_cancels_between_rounds():
-    # The API's most rounds (1000) on 5000 tiles: measured 0.3 s in the rectification, which
+    # The API's most rounds (1000) on 5001 tiles: measured 0.3 s in the rectification, which
     # reported no progress between its start and its end; a callback now stops it between rounds.
     seen = []
 
