@@ -206,6 +206,7 @@ def configurations():
         ("reduce_singularities", dict(raw, reduce_singularities=True)),
         ("smooth_iterations=10", dict(raw, smooth_iterations=10)),
         ("untangle", dict(raw, untangle=True)),
+        ("untangle, unfold_pleats", dict(raw, untangle=True, unfold_pleats=True)),
         ("repair_corners", dict(raw, repair_corners=True)),
         ("subdivision_levels=1, no projection", dict(raw, subdivision_levels=1, project_subdivision=False)),
         ("subdivision_levels=1", dict(raw, subdivision_levels=1)),

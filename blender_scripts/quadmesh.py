@@ -81,6 +81,10 @@ def build_parser(presets=("raw", "quality")):
     parser.add_argument("--repair-corners", action=argparse.BooleanOptionalAction, default=None,
                         help="last, move the vertices of quads with a reflex or nearly flat "
                              "corner along the scan until the quads around them are well shaped")
+    parser.add_argument("--unfold-pleats", action=argparse.BooleanOptionalAction, default=None,
+                        help="with --untangle, last: where quads are left with a bad corner, relax the "
+                             "folds at them on the scan in larger regions and repair the corners "
+                             "again, keeping that result if it has fewer bad quads")
     parser.add_argument("--subdiv", type=int, metavar="N",
                         help="Catmull-Clark subdivision levels (0-3)")
     parser.add_argument("--project-subdivision", action=argparse.BooleanOptionalAction,
@@ -111,7 +115,7 @@ FLAG_OPTIONS = {
     "align": "align", "align_depth": "align_depth", "rectify": "rectify_iterations",
     "smooth": "smooth_iterations", "reduce_singularities": "reduce_singularities",
     "subdiv": "subdivision_levels", "project_subdivision": "project_subdivision", "untangle": "untangle",
-    "repair_corners": "repair_corners",
+    "repair_corners": "repair_corners", "unfold_pleats": "unfold_pleats",
     "fill_size_weight": "fill_size_weight", "fill_data_weight": "fill_data_weight",
     "interconnect_lambda": "interconnect_lambda", "threads": "threads",
 }

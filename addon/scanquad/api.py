@@ -28,6 +28,7 @@ PRESETS = {
         "reduce_singularities": False,
         "untangle": False,
         "repair_corners": False,
+        "unfold_pleats": False,
     },
     # What we recommend to artists (docs/benchmarks.md, "Mesh optimisation"): a quarter of the faces
     # optimised, then one Catmull-Clark level projected onto the scan and relaxed again, so three
@@ -44,6 +45,7 @@ PRESETS = {
         "reduce_singularities": True,
         "untangle": True,
         "repair_corners": True,
+        "unfold_pleats": True,
     },
     # The same optimisation at the full face count, without subdivision: closest to the scan.
     "detail": {
@@ -56,6 +58,7 @@ PRESETS = {
         "reduce_singularities": True,
         "untangle": True,
         "repair_corners": True,
+        "unfold_pleats": True,
     },
 }
 
@@ -208,6 +211,7 @@ def quad_mesh(
     project_subdivision=True,
     untangle=False,
     repair_corners=False,
+    unfold_pleats=False,
     align_depth=8,
     threads=0,
 ) -> QuadMesh:
@@ -255,6 +259,13 @@ def quad_mesh(
                         them are well shaped; the count of such quads never grows, and only
                         positions change. report["optimisation"]["corners_bad_before"] and
                         ["corners_bad_after"] count them.
+    unfold_pleats:      with untangle, last: where quads are left with a bad corner, the folds
+                        at them (pleats no disk holds, such as an annulus about a torus's inner
+                        ring) are relaxed on the samples in regions grown up to a quarter of the
+                        mesh and the corners repaired again (with repair_corners); that result
+                        is kept if it has fewer bad quads, no more folded ones and its samples
+                        at most 5% farther. report["optimisation"]["unfolded_regions"] counts the
+                        regions of a kept result (0 otherwise). Only positions change.
     align_depth:        align="adaptive": kd-tree nodes down to this depth (root 0) may take
                         their own robust principal axes where their shape differs (0-16).
     threads:            threads for the kd-tree and the leaf fits; 0: all cores. The result is
@@ -300,7 +311,8 @@ def quad_mesh(
     if threads > 64:
         raise ValueError("threads must be 0 (all cores) to 64; got %d" % threads)
     for name, flag in (("reduce_singularities", reduce_singularities), ("project_subdivision", project_subdivision),
-                       ("untangle", untangle), ("repair_corners", repair_corners)):
+                       ("untangle", untangle), ("repair_corners", repair_corners),
+                       ("unfold_pleats", unfold_pleats)):
         if not isinstance(flag, (bool, np.bool_)):
             raise ValueError("%s must be True or False; got %r" % (name, flag))
 
@@ -322,6 +334,7 @@ def quad_mesh(
         "project_subdivision": bool(project_subdivision),
         "untangle": bool(untangle),
         "repair_corners": bool(repair_corners),
+        "unfold_pleats": bool(unfold_pleats),
         "align_depth": align_depth,
         "threads": threads,
     }

@@ -504,9 +504,12 @@ def draw_options(layout, holder):
 
 
 def draw_advanced_options(layout, holder):
-    """Fill-up weights, interconnection, alignment depth, threads."""
+    """Pleat unfolding, fill-up weights, interconnection, alignment depth, threads."""
     layout.use_property_split = True
     layout.use_property_decorate = False
+    row = layout.row()
+    row.active = holder.untangle  # a second untangling: only with the first
+    row.prop(holder, "unfold_pleats")
     row = layout.row()
     row.active = holder.align == "adaptive"  # only adaptive alignment reads it
     row.prop(holder, "align_depth")

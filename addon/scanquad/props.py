@@ -40,8 +40,8 @@ _SHAPED = {
 #: API options held by a property of the same name
 DIRECT = (
     "leaf_size", "align", "rectify_iterations", "smooth_iterations", "subdivision_levels",
-    "topology", "reduce_singularities", "project_subdivision", "untangle", "repair_corners", "fill_size_weight",
-    "interconnect_lambda", "align_depth", "threads",
+    "topology", "reduce_singularities", "project_subdivision", "untangle", "repair_corners", "unfold_pleats",
+    "fill_size_weight", "interconnect_lambda", "align_depth", "threads",
 )
 #: every API option the add-on exposes
 API_OPTIONS = tuple(_SHAPED) + DIRECT
@@ -50,8 +50,8 @@ API_OPTIONS = tuple(_SHAPED) + DIRECT
 OPTION_NAMES = (
     "preset", "resolution", "target_faces", "leaf_size", "topology", "align",
     "rectify_iterations", "smooth_iterations", "subdivision_levels", "project_subdivision",
-    "reduce_singularities", "untangle", "repair_corners", "align_depth", "fill_weight_phi", "fill_size_weight",
-    "use_fill_data_weight", "fill_data_weight", "interconnect_lambda", "threads",
+    "reduce_singularities", "untangle", "repair_corners", "unfold_pleats", "align_depth", "fill_weight_phi",
+    "fill_size_weight", "use_fill_data_weight", "fill_data_weight", "interconnect_lambda", "threads",
     "faces_mode", "sample_count",
 )
 #: drawn in the main part of the panels; the rest of OPTION_NAMES sits under "Advanced"
@@ -61,7 +61,7 @@ MAIN_OPTIONS = (
     "project_subdivision", "faces_mode", "sample_count",
 )
 ADVANCED_OPTIONS = (
-    "align_depth", "fill_weight_phi", "fill_size_weight", "use_fill_data_weight",
+    "unfold_pleats", "align_depth", "fill_weight_phi", "fill_size_weight", "use_fill_data_weight",
     "fill_data_weight", "interconnect_lambda", "threads",
 )
 _applying_preset = False
@@ -156,6 +156,11 @@ def _default(option):
     return quality.get(option, API_DEFAULTS.get(option))
 
 
+def _option_flag(option, name, description):
+    """The BoolProperty of an API flag: its quality-preset default, marking the preset custom."""
+    return BoolProperty(name=name, default=bool(_default(option)), update=_mark_custom, description=description)
+
+
 _ALIGN_TEXT = {
     "axis": "Split along the bounding box's longest axis (the paper's default)",
     "adaptive": "Split along robust principal axes (paper section 5.1)",
@@ -208,31 +213,32 @@ def option_properties():
             update=_mark_custom,
             description="Rounds of constrained smoothing after the fill-up (moves vertices, "
                         "keeps the topology)"),
-        "reduce_singularities": BoolProperty(
-            name="Reduce Singularities", default=bool(_default("reduce_singularities")),
-            update=_mark_custom,
-            description="Edge rotations and diagonal collapses after the fill-up that raise the "
-                        "share of regular (valence-4) vertices and remove folded quads; the face "
-                        "count stays the one asked"),
-        "untangle": BoolProperty(
-            name="Untangle Folds", default=bool(_default("untangle")),
-            update=_mark_custom,
-            description="Find folded regions (faces facing against the scan's surface) before "
-                        "the smoothing and re-embed them, fold-free or with fewer folds; the topology "
-                        "is unchanged"),
-        "repair_corners": BoolProperty(
-            name="Repair Corners", default=bool(_default("repair_corners")),
-            update=_mark_custom,
-            description="Last, move the vertices of quads with a reflex or nearly flat corner "
-                        "along the scan until the quads around them are well shaped"),
+        "reduce_singularities": _option_flag(
+            "reduce_singularities", "Reduce Singularities",
+            "Edge rotations and diagonal collapses after the fill-up that raise the "
+            "share of regular (valence-4) vertices and remove folded quads; the face "
+            "count stays the one asked"),
+        "untangle": _option_flag(
+            "untangle", "Untangle Folds",
+            "Find folded regions (faces facing against the scan's surface) before "
+            "the smoothing and re-embed them, fold-free or with fewer folds; the topology "
+            "is unchanged"),
+        "repair_corners": _option_flag(
+            "repair_corners", "Repair Corners",
+            "Last, move the vertices of quads with a reflex or nearly flat corner "
+            "along the scan until the quads around them are well shaped"),
+        "unfold_pleats": _option_flag(
+            "unfold_pleats", "Unfold Pleats",
+            "With Untangle Folds, last: where quads are left with a bad corner, relax "
+            "the folds at them on the scan in larger regions and repair the corners "
+            "again, keeping that result if it has fewer bad quads"),
         "subdivision_levels": IntProperty(
             name="Subdivision", default=_default("subdivision_levels"), min=0, max=3,
             update=_mark_custom, description="Catmull-Clark levels at the end (each: 4x faces)"),
-        "project_subdivision": BoolProperty(
-            name="Project Subdivision onto Scan", default=bool(_default("project_subdivision")),
-            update=_mark_custom,
-            description="Move the vertices added by subdivision onto a local fit of the nearest "
-                        "points (detail from the scan) instead of only rounding the base mesh"),
+        "project_subdivision": _option_flag(
+            "project_subdivision", "Project Subdivision onto Scan",
+            "Move the vertices added by subdivision onto a local fit of the nearest "
+            "points (detail from the scan) instead of only rounding the base mesh"),
         "align_depth": IntProperty(
             name="Alignment Depth", default=_default("align_depth"), min=0, max=16,
             update=_mark_custom,

@@ -15,6 +15,7 @@
 #include "subdivision.h"
 #include "tiles.h"
 #include "untangle.h"
+#include "vertex_faces.h"
 
 #include <algorithm>
 #include <chrono>
@@ -267,6 +268,57 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         report.corners_bad_before = c.bad_before;
         report.corners_bad_after = c.bad_after;
         clock.end();
+    }
+    // The last relaxation and the corner repair may leave bad quads at folds the untangling could
+    // not open (pleats no disk holds: an annulus about a torus's inner ring). Those folds are then
+    // relaxed on the samples in larger regions (unfold_on_samples), the corners repaired again, and
+    // the result kept if it is better. Clean tori and mugs (seeds 0-4, 2000-4000 faces, quality
+    // preset): 8 bad quads in 3 of 30 runs -> 2 in 1.
+    if (options.untangle && options.unfold_pleats) {
+        const VertexFaces around(mesh);
+        // The folds to open: those at a bad quad or at a face sharing a vertex with one.
+        std::vector<uint8_t> near(mesh.quads.size(), 0);
+        int64_t bad_first = 0;
+        for (size_t f = 0; f < mesh.quads.size(); ++f) {
+            if (!(min_corner_sine(mesh.vertices, mesh.quads[f]) < kBadCornerSine)) continue;
+            ++bad_first;
+            for (int32_t v : mesh.quads[f])
+                for (const int32_t* g = around.begin(size_t(v)); g != around.end(size_t(v)); ++g) near[size_t(*g)] = 1;
+        }
+        if (bad_first > 0) {
+            clock.begin("unfold");
+            const OrientedSamples& o = oriented_once();
+            Mesh second = mesh;
+            const SampleUnfoldStats u = unfold_on_samples(second, *surface, o, near, SampleUnfoldOptions(), &progress);
+            if (u.kept > 0) {
+                // The repair alone (no second relaxation, a global one: the stage took 0.5-1.0 s on
+                // the real scans at 2000 faces with it, 0.2-0.45 s without; the tori came out the same).
+                CornerRepairStats c;
+                if (options.repair_corners)
+                    c = repair_corners(second, *surface, reference_normals(second, o.points, o.normals, uo.reference_neighbors),
+                                       CornerRepairOptions(), &progress);
+                int64_t bad_second = 0;
+                for (const Quad& q : second.quads) bad_second += min_corner_sine(second.vertices, q) < kBadCornerSine;
+                const auto folded = [&](const Mesh& m) {
+                    int64_t n = 0;
+                    for (uint8_t f : folded_faces(m, reference_normals(m, o.points, o.normals, uo.reference_neighbors))) n += f;
+                    return n;
+                };
+                // Kept with fewer bad quads, no more folded ones, and the samples at most 5% farther
+                // (the clean torus above: 3.8%; the real scans' tries: 1-32%, from the relaxation's
+                // uniform weights across their detail).
+                const auto farther = [&] {
+                    const std::vector<Vec3f> check = even_subsample(surface->samples(), 200000);
+                    return surface_distance(check, second).mean > 1.05 * surface_distance(check, mesh).mean;
+                };
+                if (bad_second < bad_first && folded(second) <= folded(mesh) && !farther()) {
+                    mesh = std::move(second);
+                    if (options.repair_corners) report.corners_bad_after = c.bad_after;
+                    report.unfolded_regions = u.kept;
+                }
+            }
+            clock.end();
+        }
     }
 
     clock.begin("orient");

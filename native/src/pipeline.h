@@ -23,6 +23,9 @@ struct Options {
     bool project_subdivision = true;    //!< project subdivided vertices onto the samples' local fit
     bool untangle = false;         //!< re-embed folded regions fold-free (untangle.h) before smoothing
     bool repair_corners = false;   //!< last: move the vertices of bad or folded quads until they are well shaped (corners.h)
+    //! With untangle, last: where quads are left with a bad corner, the folds at them are relaxed on
+    //! the samples (unfold_on_samples) and the corners repaired again; kept if better (pipeline.cpp).
+    bool unfold_pleats = false;
     double fill_weight_phi = 0.5;  //!< lambda_phi of equation 5
     double fill_weight_theta = 0.5;//!< lambda_theta of equation 5
     double fill_weight_size = 0.0; //!< size term beyond the paper (FillUpOptions::weight_size)
@@ -54,6 +57,7 @@ struct Report {
     int64_t tiles_reversed = 0;  //!< tiles turned by the orientation before interconnection
     int64_t untangled_regions = 0;      //!< re-embeddings of folded regions kept, each with fewer folds (untangle.h)
     int64_t folded_faces = 0;           //!< faces found folded before the untangling
+    int64_t unfolded_regions = 0;       //!< folds re-embedded on the samples for a second finishing that was kept (unfold_on_samples)
     int64_t corners_bad_before = 0;     //!< quads with a bad corner or folded before the corner repair
     int64_t corners_bad_after = 0;      //!< and after it
     int64_t smoothing_reverted = 0;     //!< smoothing moves undone to keep faces from folding

@@ -244,12 +244,7 @@ SmoothingStats smooth_constrained(Mesh& mesh, const SampleSurface& surface, cons
     double current = distance.mean(mesh);
     // The rounds are judged on fixed candidate faces; the result is judged at the end on the
     // measure the benchmarks report (surface_distance), on at most kFinalCheckSamples samples.
-    std::vector<Vec3f> strided;
-    const std::vector<Vec3f>& all = surface.samples();
-    if (all.size() > kFinalCheckSamples)
-        for (size_t i = 0, stride = (all.size() + kFinalCheckSamples - 1) / kFinalCheckSamples; i < all.size(); i += stride)
-            strided.push_back(all[i]);
-    const std::vector<Vec3f>& check = strided.empty() ? all : strided;
+    const std::vector<Vec3f> check = even_subsample(surface.samples(), kFinalCheckSamples);
     const Mesh original = mesh;
     std::vector<Vec3> shift(nv), target(nv);
     std::vector<uint8_t> poor(nv);
@@ -362,6 +357,13 @@ double region_distance(const std::vector<Vec3f>& all, const std::vector<uint32_t
         sum += best;
     }
     return sum / double(samples.size());
+}
+
+std::vector<Vec3f> even_subsample(const std::vector<Vec3f>& samples, size_t most) {
+    if (samples.size() <= most || most == 0) return samples;
+    std::vector<Vec3f> out;
+    for (size_t i = 0, stride = (samples.size() + most - 1) / most; i < samples.size(); i += stride) out.push_back(samples[i]);
+    return out;
 }
 
 SurfaceDistance surface_distance(const std::vector<Vec3f>& samples, const Mesh& mesh, int candidates) {

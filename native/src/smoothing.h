@@ -106,6 +106,9 @@ struct SurfaceDistance {
 //! centres are nearest to each sample (a tight upper bound in practice).
 SurfaceDistance surface_distance(const std::vector<Vec3f>& samples, const Mesh& mesh, int candidates = 24);
 
+//! Every ceil(#samples / most)-th sample (all of them when there are at most `most`, or most is 0).
+std::vector<Vec3f> even_subsample(const std::vector<Vec3f>& samples, size_t most);
+
 //! Mean distance from the samples `indices` (into `samples`) to the quads `faces` of `mesh`, each
 //! split along its diagonal 0-2; 0 without samples.
 double region_distance(const std::vector<Vec3f>& samples, const std::vector<uint32_t>& indices, const Mesh& mesh,

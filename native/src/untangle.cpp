@@ -9,6 +9,7 @@
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <stdexcept>
 
 namespace scanquad {
@@ -329,6 +330,67 @@ bool reembed(Mesh& m, const Region& r, const SampleSurface& surface, const std::
     return ok;
 }
 
+// The interior vertices of `region` (sorted faces; vertices all of whose faces are in it) relaxed
+// on the samples with the region's boundary fixed; kept if fewer of its faces are folded.
+bool relax_on_samples(Mesh& m, const FaceTopology& t, const SampleSurface& surface, const std::vector<Vec3>& reference,
+                      const std::vector<int32_t>& region, const SampleUnfoldOptions& o, std::vector<uint8_t>& in_region) {
+    for (int32_t f : region) in_region[size_t(f)] = 1;
+    std::vector<int32_t> interior;
+    for (int32_t f : region)
+        for (int32_t v : m.quads[size_t(f)]) {
+            bool inside = true;
+            for (const int32_t* g = t.around.begin(size_t(v)); g != t.around.end(size_t(v)) && inside; ++g)
+                inside = in_region[size_t(*g)];
+            if (inside) interior.push_back(v);
+        }
+    for (int32_t f : region) in_region[size_t(f)] = 0;
+    std::sort(interior.begin(), interior.end());
+    interior.erase(std::unique(interior.begin(), interior.end()), interior.end());
+    if (interior.empty()) return false;
+    std::vector<std::vector<int32_t>> nbrs(interior.size());  // edge neighbours
+    for (size_t i = 0; i < interior.size(); ++i) {
+        const int32_t v = interior[i];
+        for (const int32_t* g = t.around.begin(size_t(v)); g != t.around.end(size_t(v)); ++g) {
+            const Quad& q = m.quads[size_t(*g)];
+            for (int k = 0; k < 4; ++k)
+                if (q[size_t(k)] == v) nbrs[i].push_back(q[size_t((k + 1) % 4)]), nbrs[i].push_back(q[size_t((k + 3) % 4)]);
+        }
+        std::sort(nbrs[i].begin(), nbrs[i].end());
+        nbrs[i].erase(std::unique(nbrs[i].begin(), nbrs[i].end()), nbrs[i].end());
+    }
+    std::vector<Vec3> old(interior.size()), next(interior.size()), plane_point(interior.size()),
+        plane_normal(interior.size(), Vec3::Zero());
+    for (size_t i = 0; i < interior.size(); ++i) old[i] = m.vertices[size_t(interior[i])];
+    const int every = std::max(1, o.project_every);
+    for (int round = 0; round < o.rounds; ++round) {
+        // The full projection (a local fit of the samples) is the cost: between its rounds each
+        // vertex goes onto the tangent plane it last got.
+        const bool full = round == 0 || round % every == every - 1 || round == o.rounds - 1;
+        for (size_t i = 0; i < interior.size(); ++i) {
+            Vec3 c = Vec3::Zero();
+            for (int32_t j : nbrs[i]) c += m.vertices[size_t(j)];
+            const Vec3 p = 0.5 * (m.vertices[size_t(interior[i])] + c / double(nbrs[i].size()));
+            if (full) {
+                Vec3 q, n;
+                const bool on = surface.project(p, q, &n) && q.allFinite() && n.allFinite();
+                next[i] = on ? q : p;
+                plane_point[i] = next[i];
+                plane_normal[i] = on ? n : Vec3::Zero();
+            } else {
+                next[i] = p - (p - plane_point[i]).dot(plane_normal[i]) * plane_normal[i];
+            }
+        }
+        for (size_t i = 0; i < interior.size(); ++i) m.vertices[size_t(interior[i])] = next[i];
+    }
+    int64_t folded_then = 0, folded_now = 0;
+    for (int32_t f : region) folded_now += is_folded(m.vertices, m.quads[size_t(f)], reference[size_t(f)]);
+    for (size_t i = 0; i < interior.size(); ++i) std::swap(m.vertices[size_t(interior[i])], old[i]);
+    for (int32_t f : region) folded_then += is_folded(m.vertices, m.quads[size_t(f)], reference[size_t(f)]);
+    if (folded_now >= folded_then) return false;
+    for (size_t i = 0; i < interior.size(); ++i) m.vertices[size_t(interior[i])] = old[i];
+    return true;
+}
+
 }  // namespace
 
 Vec3 oriented_normal_at(const NearestNeighbors& index, const std::vector<Vec3>& normals, const Vec3& p, int neighbors,
@@ -466,6 +528,62 @@ UntangleStats untangle(Mesh& mesh, const SampleSurface& surface, const OrientedS
     }
     folded = folded_faces(mesh, reference);
     for (uint8_t f : folded) stats.folded_after += f;
+    return stats;
+}
+
+SampleUnfoldStats unfold_on_samples(Mesh& mesh, const SampleSurface& surface, const OrientedSamples& oriented,
+                                    const std::vector<uint8_t>& target, const SampleUnfoldOptions& options,
+                                    Progress* progress) {
+    if (options.max_rings < 0 || options.rounds < 0 || options.reference_neighbors < 1 || !(options.max_region_share >= 0.0))
+        throw InvalidInput("unfold_on_samples: ring and round counts must not be negative, reference_neighbors must be at least 1");
+    SampleUnfoldStats stats;
+    const size_t nf = mesh.quads.size();
+    if (nf < 6 || target.size() != nf) return stats;
+    const std::vector<Vec3> reference =
+        reference_normals(mesh, oriented.points, oriented.normals, options.reference_neighbors);
+    const std::vector<uint8_t> folded = folded_faces(mesh, reference);
+    std::vector<int32_t> seeds;
+    for (size_t f = 0; f < nf; ++f)
+        if (folded[f]) seeds.push_back(int32_t(f));
+    if (seeds.empty()) return stats;
+    const FaceTopology t(mesh);
+    std::vector<uint8_t> mark(nf, 0), in_grown(nf, 0), done(nf, 0);
+    for (int32_t f : grow(mesh, t, seeds, 1, mark)) in_grown[size_t(f)] = 1;
+    const double max_faces = options.max_region_share * double(nf);
+    for (size_t f0 = 0; f0 < nf; ++f0) {
+        if (!in_grown[f0] || done[f0]) continue;
+        // A connected set (across edges) of folded faces grown by one ring.
+        std::vector<int32_t> comp{int32_t(f0)}, stack{int32_t(f0)};
+        done[f0] = 1;
+        bool targeted = false;
+        while (!stack.empty()) {
+            const int32_t h = stack.back();
+            stack.pop_back();
+            targeted |= bool(target[size_t(h)]);
+            for (int32_t g : t.across[size_t(h)])
+                if (g >= 0 && in_grown[size_t(g)] && !done[size_t(g)]) done[size_t(g)] = 1, comp.push_back(g), stack.push_back(g);
+        }
+        if (!targeted) continue;
+        std::sort(comp.begin(), comp.end());
+        // Grown until the region reaches past the pleat: on the clean torus (seed 4, 3000 faces) one
+        // opened only at 9 rings, a fifth of the mesh (measured with the full projection each round).
+        for (int rings = 2; rings <= options.max_rings; rings += std::max(1, rings / 2)) {
+            std::vector<int32_t> still;
+            for (int32_t f : comp)
+                if (is_folded(mesh.vertices, mesh.quads[size_t(f)], reference[size_t(f)])) still.push_back(f);
+            if (still.empty()) break;
+            const std::vector<int32_t> region = grow(mesh, t, still, rings, mark);
+            if (double(region.size()) > max_faces) break;
+            ++stats.tried;
+            if (relax_on_samples(mesh, t, surface, reference, region, options, mark)) {
+                ++stats.kept;
+                std::vector<int32_t> merged;
+                std::set_union(comp.begin(), comp.end(), region.begin(), region.end(), std::back_inserter(merged));
+                comp.swap(merged);
+            }
+        }
+        if (progress) progress->update(double(f0 + 1) / double(nf));
+    }
     return stats;
 }
 

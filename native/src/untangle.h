@@ -87,4 +87,32 @@ UntangleStats untangle(Mesh& mesh, const SampleSurface& surface, const UntangleO
 UntangleStats untangle(Mesh& mesh, const SampleSurface& surface, const OrientedSamples& oriented,
                        const UntangleOptions& options = {}, Progress* progress = nullptr);
 
+//! Options of unfold_on_samples.
+struct SampleUnfoldOptions {
+    int reference_neighbors = 8;  //!< as UntangleOptions::reference_neighbors
+    int max_rings = 12;           //!< regions grow from a fold's faces by 2, 3, 4, 6 and 9 rings (each step half again), up to this
+    int rounds = 100;             //!< Jacobi rounds of the uniform Laplacian on the samples
+    int project_every = 10;       //!< the full projection onto the samples every this many rounds (between: onto the last tangent plane)
+    double max_region_share = 0.25;  //!< regions with more of the mesh's faces than this are left alone
+};
+
+struct SampleUnfoldStats {
+    int64_t tried = 0;  //!< regions re-embedded
+    int64_t kept = 0;   //!< and kept (fewer of their faces folded)
+};
+
+//! A second untangling for the folds `untangle` leaves: regions of any topology (an annulus about
+//! a torus's inner ring, say), far larger than its disks, relaxed on the samples instead of in a
+//! plane. Each connected set of folded faces (against the samples' orientation, as `untangle`
+//! judges them) that touches a face flagged in `target` (#F flags) is grown by 2, 3, 4, 6, 9 rings
+//! from its faces still folded; the region's interior vertices (all of whose faces are in it)
+//! take options.rounds Jacobi rounds of the uniform Laplacian (half-way to the neighbours'
+//! centroid), each put back onto the samples, with the region's boundary fixed. A region's new
+//! positions are kept when fewer of its faces are folded; corners are not judged (the uniform
+//! Laplacian pinches quads where the connectivity is irregular), so the caller relaxes and
+//! repairs the result and keeps it only if it comes out better. Only vertex positions change.
+SampleUnfoldStats unfold_on_samples(Mesh& mesh, const SampleSurface& surface, const OrientedSamples& oriented,
+                                    const std::vector<uint8_t>& target, const SampleUnfoldOptions& options = {},
+                                    Progress* progress = nullptr);
+
 }  // namespace scanquad

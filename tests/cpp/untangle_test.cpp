@@ -102,3 +102,88 @@ TEST(Untangle, PipelineKeepsEveryGuarantee) {
         expect_closed(m);
     }
 }
+
+namespace {
+
+//! The clouds.h torus (radii 1 and 0.35, 48 by 24 quads) with the rows of vertices on either side
+//! of its inner equator swapped: a pleat all around the inner ring, an annulus of 96 folded faces
+//! between two stretched bands. No disk holds it.
+Mesh pleated_torus() {
+    const int n = 48, m = 24;
+    Mesh t = torus(n, m, 1.0, 0.35);
+    for (int i = 0; i < n; ++i) std::swap(t.vertices[size_t(i * m + 11)], t.vertices[size_t(i * m + 13)]);
+    return t;
+}
+
+//! Samples on that torus: a regular grid of 300 by 100 parameter values, slightly staggered.
+std::vector<Vec3f> torus_samples() {
+    std::vector<Vec3f> s;
+    for (int i = 0; i < 300; ++i)
+        for (int j = 0; j < 100; ++j) {
+            const double u = 2 * M_PI * (i + 0.5 * (j % 2)) / 300, v = 2 * M_PI * j / 100;
+            s.emplace_back(float((1.0 + 0.35 * std::cos(v)) * std::cos(u)), float((1.0 + 0.35 * std::cos(v)) * std::sin(u)),
+                           float(0.35 * std::sin(v)));
+        }
+    return s;
+}
+
+double off_torus(const Vec3& p) {
+    return std::abs(std::hypot(std::hypot(p.x(), p.y()) - 1.0, p.z()) - 0.35);
+}
+
+}  // namespace
+
+TEST(UnfoldOnSamples, OpensAPleatAroundATorusInnerRingThatTheUntanglingCannot) {
+    const std::vector<Vec3f> samples = torus_samples();
+    const SampleSurface surface(samples);
+    const OrientedSamples oriented = oriented_samples(surface);
+    const Mesh pleated = pleated_torus();
+    EXPECT_EQ(count(folded_faces(pleated, references(pleated, samples))), 96);
+
+    Mesh untangled = pleated;
+    const UntangleStats u = untangle(untangled, surface, oriented);
+    EXPECT_GT(u.not_disk, 0);
+    EXPECT_GT(u.folded_after, 0);
+
+    Mesh m = pleated;
+    const SampleUnfoldStats stats = unfold_on_samples(m, surface, oriented, std::vector<uint8_t>(m.quads.size(), 1));
+    EXPECT_GE(stats.kept, 1);
+    EXPECT_LE(stats.kept, stats.tried);
+    EXPECT_EQ(count(folded_faces(m, references(m, samples))), 0);
+    EXPECT_EQ(m.quads, pleated.quads);
+    for (const Vec3& p : m.vertices) EXPECT_LT(off_torus(p), 0.005);
+    expect_closed(m, 1);
+    // Deterministic.
+    Mesh again = pleated;
+    unfold_on_samples(again, surface, oriented, std::vector<uint8_t>(m.quads.size(), 1));
+    EXPECT_EQ(again.vertices, m.vertices);
+}
+
+TEST(UnfoldOnSamples, LeavesFoldsAwayFromTheTargetAlone) {
+    const std::vector<Vec3f> samples = torus_samples();
+    const SampleSurface surface(samples);
+    const OrientedSamples oriented = oriented_samples(surface);
+    Mesh m = pleated_torus();
+    const Mesh before = m;
+    // Only a face on the outer equator, far from the pleat, is targeted.
+    std::vector<uint8_t> target(m.quads.size(), 0);
+    target[0] = 1;
+    const SampleUnfoldStats stats = unfold_on_samples(m, surface, oriented, target);
+    EXPECT_EQ(stats.tried, 0);
+    EXPECT_EQ(m.vertices, before.vertices);
+    // A clean mesh is left alone whatever the target.
+    Mesh clean = torus(48, 24, 1.0, 0.35);
+    const Mesh clean_before = clean;
+    EXPECT_EQ(unfold_on_samples(clean, surface, oriented, std::vector<uint8_t>(clean.quads.size(), 1)).tried, 0);
+    EXPECT_EQ(clean.vertices, clean_before.vertices);
+}
+
+TEST(UnfoldOnSamples, RejectsNegativeOptions) {
+    const std::vector<Vec3f> samples = torus_samples();
+    const SampleSurface surface(samples);
+    Mesh m = pleated_torus();
+    SampleUnfoldOptions o;
+    o.rounds = -1;
+    EXPECT_THROW(unfold_on_samples(m, surface, oriented_samples(surface), std::vector<uint8_t>(m.quads.size(), 1), o),
+                 InvalidInput);
+}

@@ -59,6 +59,9 @@ OPTIONS = {
     "untangle subdiv1": dict(reduce_singularities=True, untangle=True, subdivision_levels=1),
     "repair corners": dict(reduce_singularities=True, repair_corners=True),
     "repair corners subdiv1": dict(reduce_singularities=True, subdivision_levels=1, repair_corners=True),
+    "unfold pleats": dict(reduce_singularities=True, untangle=True, smooth_iterations=3, unfold_pleats=True),
+    "unfold pleats subdiv1": dict(reduce_singularities=True, untangle=True, subdivision_levels=1, repair_corners=True,
+                                  unfold_pleats=True),
 }
 
 
@@ -216,6 +219,7 @@ def test_presets():
     (dict(project_subdivision=1), "project_subdivision"),
     (dict(untangle="no"), "untangle"),
     (dict(repair_corners=1), "repair_corners"),
+    (dict(unfold_pleats="on"), "unfold_pleats"),
 ])
 def test_bad_options_raise_value_error(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -310,7 +314,9 @@ def test_corner_repair_mends_most_bad_quads_of_the_quality_preset(name, seed, fa
     pts, genus = (_bunny(), 0) if name == "bunny" else topology_clouds.SYNTHETIC[name](seed=seed)[:2]
     runs = {}
     for flag in (False, True):
-        m = scanquad.quad_mesh(pts, target_faces=faces, **dict(scanquad.PRESETS["quality"], repair_corners=flag))
+        # The repair alone: the pleat unfolding repairs again where it leaves bad quads (tested below).
+        options = dict(scanquad.PRESETS["quality"], repair_corners=flag, unfold_pleats=False)
+        m = scanquad.quad_mesh(pts, target_faces=faces, **options)
         c = scanquad.check_mesh(m.vertices, m.quads)
         assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
         assert c["genus"] == genus and c["components"] == 1 and len(m.quads) == faces, c
@@ -325,6 +331,40 @@ def test_corner_repair_mends_most_bad_quads_of_the_quality_preset(name, seed, fa
     # The repaired vertices stay on the scan: the mean distance moves by at most 2%.
     assert after["mean_distance"] <= 1.02 * before["mean_distance"]
     assert plain.report["optimisation"]["corners_bad_before"] == 0
+
+
+@pytest.mark.parametrize("name,seed,faces,bad", [
+    ("torus", 4, 3000, 5),  # the fill-up's web across the inner ring: a pleat no disk holds
+    ("mug", 3, 2000, 1),
+])
+def test_unfold_pleats_opens_the_folds_the_untangling_leaves(name, seed, faces, bad):
+    # Measured without unfold_pleats: `bad` quads with a bad corner, all at a fold; none with it.
+    pts = topology_clouds.SYNTHETIC[name](seed=seed)[0]
+    runs = {}
+    for flag in (False, True):
+        m = scanquad.quad_mesh(pts, target_faces=faces, **dict(scanquad.PRESETS["quality"], unfold_pleats=flag))
+        c = scanquad.check_mesh(m.vertices, m.quads)
+        assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
+        assert c["genus"] == 1 and c["components"] == 1 and len(m.quads) == faces, c
+        runs[flag] = (m, api.mesh_quality(pts, m.vertices, m.quads, folds=True))
+    (plain, before), (unfolded, after) = runs[False], runs[True]
+    assert np.array_equal(plain.quads, unfolded.quads)  # only positions change
+    assert round(before["bad_corner_share"] * faces) == bad and round(after["bad_corner_share"] * faces) == 0
+    assert after["folded_share"] < before["folded_share"]
+    opt = unfolded.report["optimisation"]
+    assert opt["unfolded_regions"] >= 1 and opt["corners_bad_after"] == 0 and "unfold" in unfolded.report["seconds"]
+    assert plain.report["optimisation"]["unfolded_regions"] == 0 and "unfold" not in plain.report["seconds"]
+    # The relaxed folds stay on the scan (measured: mean distance +3.8% on the torus, +0.2% on the mug).
+    assert after["mean_distance"] <= 1.05 * before["mean_distance"]
+    # Deterministic, whatever the thread count.
+    again = scanquad.quad_mesh(pts, target_faces=faces, threads=1, **scanquad.PRESETS["quality"])
+    assert np.array_equal(unfolded.vertices, again.vertices)
+
+
+def test_unfold_pleats_does_not_run_without_bad_quads():
+    m = scanquad.quad_mesh(topology_clouds.sphere(seed=0)[0], target_faces=3000, **scanquad.PRESETS["quality"])
+    assert m.report["optimisation"]["corners_bad_after"] == 0
+    assert "unfold" not in m.report["seconds"] and m.report["optimisation"]["unfolded_regions"] == 0
 
 
 @pytest.mark.parametrize("name", ["sphere", "torus", "mug", "two_spheres", "sphere_outliers"])
