@@ -291,8 +291,8 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
             Mesh second = mesh;
             const SampleUnfoldStats u = unfold_on_samples(second, *surface, o, near, SampleUnfoldOptions(), &progress);
             if (u.kept > 0) {
-                // The repair alone (no second relaxation, a global one: the stage took 0.5-1.0 s on
-                // the real scans at 2000 faces with it, 0.2-0.45 s without; the tori came out the same).
+                // The repair alone (no second relaxation, a global one: the stage took 0.6-1.1 s on
+                // the real scans at 2000 faces with it, 0.2-0.3 s without; the torus and mug the same).
                 CornerRepairStats c;
                 if (options.repair_corners)
                     c = repair_corners(second, *surface, reference_normals(second, o.points, o.normals, uo.reference_neighbors),

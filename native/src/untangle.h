@@ -109,8 +109,8 @@ struct SampleUnfoldStats {
 //! take options.rounds Jacobi rounds of the uniform Laplacian (half-way to the neighbours'
 //! centroid), each put back onto the samples, with the region's boundary fixed. A region's new
 //! positions are kept when fewer of its faces are folded; corners are not judged (the uniform
-//! Laplacian pinches quads where the connectivity is irregular), so the caller relaxes and
-//! repairs the result and keeps it only if it comes out better. Only vertex positions change.
+//! Laplacian pinches quads where the connectivity is irregular), so the caller repairs the
+//! result and keeps it only if it comes out better. Only vertex positions change. Deterministic.
 SampleUnfoldStats unfold_on_samples(Mesh& mesh, const SampleSurface& surface, const OrientedSamples& oriented,
                                     const std::vector<uint8_t>& target, const SampleUnfoldOptions& options = {},
                                     Progress* progress = nullptr);
