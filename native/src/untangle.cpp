@@ -536,9 +536,12 @@ SampleUnfoldStats unfold_on_samples(Mesh& mesh, const SampleSurface& surface, co
                                     Progress* progress) {
     if (options.max_rings < 0 || options.rounds < 0 || options.reference_neighbors < 1 || !(options.max_region_share >= 0.0))
         throw InvalidInput("unfold_on_samples: ring and round counts must not be negative, reference_neighbors must be at least 1");
-    SampleUnfoldStats stats;
     const size_t nf = mesh.quads.size();
-    if (nf < 6 || target.size() != nf) return stats;
+    if (target.size() != nf)
+        throw InvalidInput("unfold_on_samples: target must hold one flag per face (" + std::to_string(nf) + "), not " +
+                           std::to_string(target.size()));
+    SampleUnfoldStats stats;
+    if (nf < 6) return stats;
     const std::vector<Vec3> reference =
         reference_normals(mesh, oriented.points, oriented.normals, options.reference_neighbors);
     const std::vector<uint8_t> folded = folded_faces(mesh, reference);

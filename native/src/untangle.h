@@ -111,6 +111,7 @@ struct SampleUnfoldStats {
 //! positions are kept when fewer of its faces are folded; corners are not judged (the uniform
 //! Laplacian pinches quads where the connectivity is irregular), so the caller repairs the
 //! result and keeps it only if it comes out better. Only vertex positions change. Deterministic.
+//! Throws InvalidInput for negative options or a `target` that is not one flag per face.
 SampleUnfoldStats unfold_on_samples(Mesh& mesh, const SampleSurface& surface, const OrientedSamples& oriented,
                                     const std::vector<uint8_t>& target, const SampleUnfoldOptions& options = {},
                                     Progress* progress = nullptr);

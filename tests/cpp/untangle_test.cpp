@@ -178,7 +178,7 @@ TEST(UnfoldOnSamples, LeavesFoldsAwayFromTheTargetAlone) {
     EXPECT_EQ(clean.vertices, clean_before.vertices);
 }
 
-TEST(UnfoldOnSamples, RejectsNegativeOptions) {
+TEST(UnfoldOnSamples, RejectsNegativeOptionsAndATargetOfTheWrongSize) {
     const std::vector<Vec3f> samples = torus_samples();
     const SampleSurface surface(samples);
     Mesh m = pleated_torus();
@@ -186,4 +186,5 @@ TEST(UnfoldOnSamples, RejectsNegativeOptions) {
     o.rounds = -1;
     EXPECT_THROW(unfold_on_samples(m, surface, oriented_samples(surface), std::vector<uint8_t>(m.quads.size(), 1), o),
                  InvalidInput);
+    EXPECT_THROW(unfold_on_samples(m, surface, oriented_samples(surface), std::vector<uint8_t>(3, 1)), InvalidInput);
 }
