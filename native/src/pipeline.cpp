@@ -76,6 +76,54 @@ void check_options(const Options& o) {
         throw InvalidInput("fill_weight_data must be between 0 and 100");
 }
 
+int64_t count_bad_quads(const Mesh& m) {
+    int64_t n = 0;
+    for (const Quad& q : m.quads) n += min_corner_sine(m.vertices, q) < kBadCornerSine;
+    return n;
+}
+
+// The last relaxation and the corner repair may leave bad quads at folds the untangling could not
+// open (pleats no disk holds: an annulus about a torus's inner ring). Those folds are relaxed on
+// the samples in larger regions (unfold_on_samples), the corners repaired again (with `repair`),
+// and the result replaces `mesh` if it is better. Clean tori and mugs (seeds 0-4, 2000-4000 faces,
+// quality preset): 8 bad quads in 3 of 30 runs -> 2 in 1.
+void unfold_pleats(Mesh& mesh, const SampleSurface& surface, const OrientedSamples& o, int reference_neighbors,
+                   bool repair, Report& report, Progress& progress) {
+    // The folds to open: those at a bad quad or at a face sharing a vertex with one.
+    const VertexFaces around(mesh);
+    std::vector<uint8_t> near(mesh.quads.size(), 0);
+    for (size_t f = 0; f < mesh.quads.size(); ++f)
+        if (min_corner_sine(mesh.vertices, mesh.quads[f]) < kBadCornerSine)
+            for (int32_t v : mesh.quads[f])
+                for (const int32_t* g = around.begin(size_t(v)); g != around.end(size_t(v)); ++g) near[size_t(*g)] = 1;
+    Mesh second = mesh;
+    const SampleUnfoldStats u = unfold_on_samples(second, surface, o, near, SampleUnfoldOptions(), &progress);
+    if (u.kept == 0) return;
+    // The repair alone (no second relaxation, a global one: the stage took 0.6-1.1 s on the real
+    // scans at 2000 faces with it, 0.2-0.3 s without; the torus and mug the same).
+    CornerRepairStats c;
+    if (repair)
+        c = repair_corners(second, surface, reference_normals(second, o.points, o.normals, reference_neighbors),
+                           CornerRepairOptions(), &progress);
+    const auto folded = [&](const Mesh& m) {
+        int64_t n = 0;
+        for (uint8_t f : folded_faces(m, reference_normals(m, o.points, o.normals, reference_neighbors))) n += f;
+        return n;
+    };
+    // Kept with fewer bad quads, no more folded ones, and the samples at most 5% farther (the clean
+    // torus above: 3.8%; the real scans' tries: 1-32%, from the relaxation's uniform weights across
+    // their detail).
+    const auto farther = [&] {
+        const std::vector<Vec3f> check = even_subsample(surface.samples(), 200000);
+        return surface_distance(check, second).mean > 1.05 * surface_distance(check, mesh).mean;
+    };
+    if (count_bad_quads(second) < count_bad_quads(mesh) && folded(second) <= folded(mesh) && !farther()) {
+        mesh = std::move(second);
+        if (repair) report.corners_bad_after = c.bad_after;
+        report.unfolded_regions = u.kept;
+    }
+}
+
 }  // namespace
 
 Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn& progress_fn, Report& report) {
@@ -269,56 +317,10 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         report.corners_bad_after = c.bad_after;
         clock.end();
     }
-    // The last relaxation and the corner repair may leave bad quads at folds the untangling could
-    // not open (pleats no disk holds: an annulus about a torus's inner ring). Those folds are then
-    // relaxed on the samples in larger regions (unfold_on_samples), the corners repaired again, and
-    // the result kept if it is better. Clean tori and mugs (seeds 0-4, 2000-4000 faces, quality
-    // preset): 8 bad quads in 3 of 30 runs -> 2 in 1.
-    if (options.untangle && options.unfold_pleats) {
-        const VertexFaces around(mesh);
-        // The folds to open: those at a bad quad or at a face sharing a vertex with one.
-        std::vector<uint8_t> near(mesh.quads.size(), 0);
-        int64_t bad_first = 0;
-        for (size_t f = 0; f < mesh.quads.size(); ++f) {
-            if (!(min_corner_sine(mesh.vertices, mesh.quads[f]) < kBadCornerSine)) continue;
-            ++bad_first;
-            for (int32_t v : mesh.quads[f])
-                for (const int32_t* g = around.begin(size_t(v)); g != around.end(size_t(v)); ++g) near[size_t(*g)] = 1;
-        }
-        if (bad_first > 0) {
-            clock.begin("unfold");
-            const OrientedSamples& o = oriented_once();
-            Mesh second = mesh;
-            const SampleUnfoldStats u = unfold_on_samples(second, *surface, o, near, SampleUnfoldOptions(), &progress);
-            if (u.kept > 0) {
-                // The repair alone (no second relaxation, a global one: the stage took 0.6-1.1 s on
-                // the real scans at 2000 faces with it, 0.2-0.3 s without; the torus and mug the same).
-                CornerRepairStats c;
-                if (options.repair_corners)
-                    c = repair_corners(second, *surface, reference_normals(second, o.points, o.normals, uo.reference_neighbors),
-                                       CornerRepairOptions(), &progress);
-                int64_t bad_second = 0;
-                for (const Quad& q : second.quads) bad_second += min_corner_sine(second.vertices, q) < kBadCornerSine;
-                const auto folded = [&](const Mesh& m) {
-                    int64_t n = 0;
-                    for (uint8_t f : folded_faces(m, reference_normals(m, o.points, o.normals, uo.reference_neighbors))) n += f;
-                    return n;
-                };
-                // Kept with fewer bad quads, no more folded ones, and the samples at most 5% farther
-                // (the clean torus above: 3.8%; the real scans' tries: 1-32%, from the relaxation's
-                // uniform weights across their detail).
-                const auto farther = [&] {
-                    const std::vector<Vec3f> check = even_subsample(surface->samples(), 200000);
-                    return surface_distance(check, second).mean > 1.05 * surface_distance(check, mesh).mean;
-                };
-                if (bad_second < bad_first && folded(second) <= folded(mesh) && !farther()) {
-                    mesh = std::move(second);
-                    if (options.repair_corners) report.corners_bad_after = c.bad_after;
-                    report.unfolded_regions = u.kept;
-                }
-            }
-            clock.end();
-        }
+    if (options.untangle && options.unfold_pleats && count_bad_quads(mesh) > 0) {
+        clock.begin("unfold");
+        unfold_pleats(mesh, *surface, oriented_once(), uo.reference_neighbors, options.repair_corners, report, progress);
+        clock.end();
     }
 
     clock.begin("orient");

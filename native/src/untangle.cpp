@@ -63,6 +63,34 @@ std::vector<int32_t> grow(const Mesh& m, const FaceTopology& t, std::vector<int3
     return set;
 }
 
+// The `folded` faces (#F flags) grown by `rings` rings, split into the pieces connected across
+// edges; each piece sorted, the pieces in the order of their smallest face.
+std::vector<std::vector<int32_t>> folded_components(const Mesh& m, const FaceTopology& t, const std::vector<uint8_t>& folded,
+                                                    int rings, std::vector<uint8_t>& mark) {
+    const size_t nf = m.quads.size();
+    std::vector<int32_t> seeds;
+    for (size_t f = 0; f < nf; ++f)
+        if (folded[f]) seeds.push_back(int32_t(f));
+    const std::vector<int32_t> grown = grow(m, t, seeds, rings, mark);
+    std::vector<uint8_t> in_grown(nf, 0), done(nf, 0);
+    for (int32_t f : grown) in_grown[size_t(f)] = 1;
+    std::vector<std::vector<int32_t>> components;
+    for (int32_t f : grown) {
+        if (done[size_t(f)]) continue;
+        std::vector<int32_t> comp{f}, stack{f};
+        done[size_t(f)] = 1;
+        while (!stack.empty()) {
+            const int32_t h = stack.back();
+            stack.pop_back();
+            for (int32_t g : t.across[size_t(h)])
+                if (g >= 0 && in_grown[size_t(g)] && !done[size_t(g)]) done[size_t(g)] = 1, comp.push_back(g), stack.push_back(g);
+        }
+        std::sort(comp.begin(), comp.end());
+        components.push_back(std::move(comp));
+    }
+    return components;
+}
+
 // A region of faces, a disk: its faces (sorted), its interior vertices and its boundary loop.
 struct Region {
     std::vector<int32_t> faces, interior, loop;
@@ -478,26 +506,7 @@ UntangleStats untangle(Mesh& mesh, const SampleSurface& surface, const OrientedS
     const size_t max_faces = std::max<size_t>(4, size_t(options.max_region_share * double(nf)));
 
     // Connected components (across edges) of the folded faces grown by grow_rings.
-    std::vector<int32_t> seeds;
-    for (size_t f = 0; f < nf; ++f)
-        if (folded[f]) seeds.push_back(int32_t(f));
-    const std::vector<int32_t> grown = grow(mesh, t, seeds, options.grow_rings, mark);
-    std::vector<uint8_t> in_grown(nf, 0), done(nf, 0);
-    for (int32_t f : grown) in_grown[size_t(f)] = 1;
-    std::vector<std::vector<int32_t>> components;
-    for (int32_t f : grown) {
-        if (done[size_t(f)]) continue;
-        std::vector<int32_t> comp{f}, stack{f};
-        done[size_t(f)] = 1;
-        while (!stack.empty()) {
-            const int32_t h = stack.back();
-            stack.pop_back();
-            for (int32_t g : t.across[size_t(h)])
-                if (g >= 0 && in_grown[size_t(g)] && !done[size_t(g)]) done[size_t(g)] = 1, comp.push_back(g), stack.push_back(g);
-        }
-        std::sort(comp.begin(), comp.end());
-        components.push_back(std::move(comp));
-    }
+    const std::vector<std::vector<int32_t>> components = folded_components(mesh, t, folded, options.grow_rings, mark);
     stats.regions = int64_t(components.size());
     // Each region is tried as it is, then grown ring by ring (from its faces still folded) up to
     // retry_grow_rings: a pleat's boundary loop is simple in the region's plane only once the
@@ -545,29 +554,14 @@ SampleUnfoldStats unfold_on_samples(Mesh& mesh, const SampleSurface& surface, co
     const std::vector<Vec3> reference =
         reference_normals(mesh, oriented.points, oriented.normals, options.reference_neighbors);
     const std::vector<uint8_t> folded = folded_faces(mesh, reference);
-    std::vector<int32_t> seeds;
-    for (size_t f = 0; f < nf; ++f)
-        if (folded[f]) seeds.push_back(int32_t(f));
-    if (seeds.empty()) return stats;
+    if (std::find(folded.begin(), folded.end(), uint8_t(1)) == folded.end()) return stats;
     const FaceTopology t(mesh);
-    std::vector<uint8_t> mark(nf, 0), in_grown(nf, 0), done(nf, 0);
-    for (int32_t f : grow(mesh, t, seeds, 1, mark)) in_grown[size_t(f)] = 1;
+    std::vector<uint8_t> mark(nf, 0);
     const double max_faces = options.max_region_share * double(nf);
-    for (size_t f0 = 0; f0 < nf; ++f0) {
-        if (!in_grown[f0] || done[f0]) continue;
-        // A connected set (across edges) of folded faces grown by one ring.
-        std::vector<int32_t> comp{int32_t(f0)}, stack{int32_t(f0)};
-        done[f0] = 1;
-        bool targeted = false;
-        while (!stack.empty()) {
-            const int32_t h = stack.back();
-            stack.pop_back();
-            targeted |= bool(target[size_t(h)]);
-            for (int32_t g : t.across[size_t(h)])
-                if (g >= 0 && in_grown[size_t(g)] && !done[size_t(g)]) done[size_t(g)] = 1, comp.push_back(g), stack.push_back(g);
-        }
-        if (!targeted) continue;
-        std::sort(comp.begin(), comp.end());
+    std::vector<std::vector<int32_t>> components = folded_components(mesh, t, folded, 1, mark);
+    for (size_t c = 0; c < components.size(); ++c) {
+        std::vector<int32_t>& comp = components[c];
+        if (std::none_of(comp.begin(), comp.end(), [&](int32_t f) { return target[size_t(f)] != 0; })) continue;
         // Grown until the region reaches past the pleat: on the clean torus (seed 4, 3000 faces) one
         // opened only at 9 rings, a fifth of the mesh (measured with the full projection each round).
         for (int rings = 2; rings <= options.max_rings; rings += std::max(1, rings / 2)) {
@@ -585,7 +579,7 @@ SampleUnfoldStats unfold_on_samples(Mesh& mesh, const SampleSurface& surface, co
                 comp.swap(merged);
             }
         }
-        if (progress) progress->update(double(f0 + 1) / double(nf));
+        if (progress) progress->update(double(c + 1) / double(components.size()));
     }
     return stats;
 }

@@ -216,6 +216,21 @@ def test_untangle_and_corner_repair_move_vertices_only_on_a_real_scan(scene):
     assert m2["bad_corner_share"] < m1["bad_corner_share"]
 
 
+def test_unfold_pleats_moves_vertices_only_on_a_real_scan(scene):
+    # The bundled bunny, raw output with the untangling (measured: 299 bad quads, 272 with the unfolding).
+    path = os.path.join(os.path.dirname(__file__), "..", "data", "bunny.ply")
+    points = pointio.read_points(path)
+    base = dict(preset="custom", resolution="FACES", target_faces=2000, topology="sphere",
+                rectify_iterations=0, smooth_iterations=0, subdivision_levels=0,
+                reduce_singularities=False, untangle=True, repair_corners=False)
+    v0, q0, r0, _ = _mesh("Bunny", points, **base, unfold_pleats=False)
+    v1, q1, r1, _ = _mesh("Bunny", points, **base, unfold_pleats=True)
+    np.testing.assert_array_equal(q0, q1)  # only positions change
+    assert r0["optimisation"]["unfolded_regions"] == 0 and r1["optimisation"]["unfolded_regions"] >= 1
+    assert "unfold" in r1["seconds"] and "unfold" not in r0["seconds"]
+    assert api.mesh_quality(points, v1, q1)["bad_corner_share"] < api.mesh_quality(points, v0, q0)["bad_corner_share"]
+
+
 def test_subdivision_multiplies_faces_and_projection_moves_vertices(scene):
     _, q0, _, _ = _mesh(**CUSTOM, subdivision_levels=0)
     v1, q1, _, _ = _mesh(**CUSTOM, subdivision_levels=1, project_subdivision=True)

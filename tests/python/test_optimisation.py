@@ -361,6 +361,26 @@ def test_unfold_pleats_opens_the_folds_the_untangling_leaves(name, seed, faces, 
     assert np.array_equal(unfolded.vertices, again.vertices)
 
 
+def test_unfold_pleats_on_a_real_scan_keeps_every_guarantee():
+    # The bundled bunny, raw output with the untangling: measured 299 bad quads and 129 folded
+    # without the unfolding, 272 and 116 with it (five regions kept, mean distance +4.5%).
+    pts = _bunny()
+    options = dict(scanquad.PRESETS["raw"], untangle=True)
+    plain = scanquad.quad_mesh(pts, target_faces=2000, **options)
+    m = scanquad.quad_mesh(pts, target_faces=2000, **dict(options, unfold_pleats=True))
+    assert_guarantees(m)
+    assert np.array_equal(m.quads, plain.quads)  # only positions change
+    assert m.report["optimisation"]["unfolded_regions"] >= 1
+    before = api.mesh_quality(pts, plain.vertices, plain.quads, folds=True)
+    after = api.mesh_quality(pts, m.vertices, m.quads, folds=True)
+    assert after["bad_corner_share"] < before["bad_corner_share"]
+    assert after["folded_share"] <= before["folded_share"]
+    assert after["mean_distance"] <= 1.05 * before["mean_distance"]
+    for threads in (1, 2):  # deterministic, whatever the thread count
+        again = scanquad.quad_mesh(pts, target_faces=2000, threads=threads, **dict(options, unfold_pleats=True))
+        assert np.array_equal(again.vertices, m.vertices)
+
+
 def test_unfold_pleats_does_not_run_without_bad_quads():
     m = scanquad.quad_mesh(topology_clouds.sphere(seed=0)[0], target_faces=3000, **scanquad.PRESETS["quality"])
     assert m.report["optimisation"]["corners_bad_after"] == 0
