@@ -176,6 +176,11 @@ def test_flags_map_to_api_options():
                            rectify_iterations=2, target_faces=300)
     options = parse("--preset", "quality", "--no-reduce-singularities")
     assert options == dict(scanquad.PRESETS["quality"], reduce_singularities=False)
+    # The finishing stages' flags, both ways.
+    assert parse("--untangle", "--repair-corners", "--unfold-pleats") == dict(
+        untangle=True, repair_corners=True, unfold_pleats=True)
+    assert parse("--preset", "quality", "--no-unfold-pleats", "--no-repair-corners") == dict(
+        scanquad.PRESETS["quality"], unfold_pleats=False, repair_corners=False)
     assert parse("--preset", "raw") == scanquad.PRESETS["raw"]
 
 
