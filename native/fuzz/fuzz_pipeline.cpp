@@ -94,6 +94,7 @@ Options fuzz_options(Bytes& in) {
     o.untangle = w & 4;
     o.repair_corners = w & 8;
     o.unfold_pleats = w & 16;
+    o.regular_reduction = w & 32;
     if (w % 4 == 1) {
         o.fill_weight_phi = in.unit();
         o.fill_weight_theta = 1.0 - o.fill_weight_phi;
@@ -265,12 +266,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (verbose)
         std::fprintf(stderr,
                      "recipe: points=%lld float32=%d row_stride=%lld col_stride=%lld twice=%d cancel=%lld\n"
-                     "  target_faces=%lld leaf_size=%lld adaptive=%d align_depth=%d threads=%d rectify=%d smooth=%d "
+                     "  target_faces=%lld leaf_size=%lld adaptive=%d regular=%d align_depth=%d threads=%d rectify=%d smooth=%d "
                      "subdiv=%d reduce=%d project=%d auto=%d bridges=%d untangle=%d repair=%d unfold=%d phi=%g theta=%g "
                      "size=%g data=%g lambda=%g\n",
                      (long long)view.count, int(float32), (long long)view.row_stride, (long long)view.col_stride,
                      int(twice), cancel ? (long long)cancel_call : -1LL, (long long)options.target_faces,
-                     (long long)options.leaf_size, int(options.adaptive), options.align_depth, options.threads,
+                     (long long)options.leaf_size, int(options.adaptive), int(options.regular_reduction), options.align_depth, options.threads,
                      options.rectify_iterations, options.smooth_iterations, options.subdivision_levels,
                      int(options.reduce_singularities), int(options.project_subdivision), int(options.topology_auto),
                      int(options.fill_bridges), int(options.untangle), int(options.repair_corners),

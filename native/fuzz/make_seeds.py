@@ -109,6 +109,9 @@ def pipeline():
     write("fuzz_pipeline", "rectify-quality", recipe(rectify=3 * 16 + 3, n=800))
     write("fuzz_pipeline", "smooth-subdiv", recipe(smooth=2 * 16, subdiv=1 * 16, bits=1 | 4, n=800))
     write("fuzz_pipeline", "adaptive", recipe(bits=0, n=900, shape=6))
+    # adaptive_regular: adaptive, reduction, one level, untangle/repair/unfold and the regular rules
+    write("fuzz_pipeline", "adaptive-regular", recipe(bits=4, smooth=2 * 16, subdiv=1 * 16,
+                                                      weights=(4 | 8 | 16 | 32,), n=1600, shape=6))
     write("fuzz_pipeline", "topology-auto", recipe(bits=0x31, n=1200, shape=4))
     write("fuzz_pipeline", "bridges", recipe(bits=0xC1, n=1200, shape=7, wdata=(6, 0, 0, 0, 0x10)))
     write("fuzz_pipeline", "twice-threads", recipe(twice=0, threads=3 * 16, n=2000))

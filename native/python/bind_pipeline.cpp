@@ -69,8 +69,10 @@ Options options_of(const py::dict& d) {
     }
     if (d.contains("align")) {
         const auto align = d["align"].cast<std::string>();
-        if (align != "axis" && align != "adaptive") throw InvalidInput("align must be 'axis' or 'adaptive'");
-        o.adaptive = align == "adaptive";
+        if (align != "axis" && align != "adaptive" && align != "adaptive_regular")
+            throw InvalidInput("align must be 'axis', 'adaptive' or 'adaptive_regular'");
+        o.adaptive = align != "axis";
+        o.regular_reduction = align == "adaptive_regular";
     }
     return o;
 }

@@ -156,12 +156,15 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     // With singularity reduction the tree is built finer and simplified back to the face count
     // (exact: collapses remove one face each), so collapses can choose where faces go. Meshes of
     // fewer than kSimplifyTiles tiles have too few vertices of valence 4 or more to collapse.
+    // Plain adaptive mode keeps its frames' flow through the reduction; adaptive_regular trades it for
+    // regular vertices with axis mode's two rules below (double tori, clean clouds: docs/benchmarks.md).
+    const bool keep_flow = options.adaptive && !options.regular_reduction;
     int64_t final_base_faces = 0;
     if (options.reduce_singularities && tiles >= kSimplifyTiles) {
         final_base_faces = base_faces > 0 ? std::min(base_faces, 4 * tiles - 2) : 4 * tiles - 2;
-        // Not in adaptive mode: there the frames already lay the quads along the shape, and the
+        // Not when keeping the flow: there the frames already lay the quads along the shape, and the
         // extra collapses cut across that flow (bent tube: 84% of the edges aligned fell to 64%).
-        const double margin = options.adaptive ? 0.0 : kSimplifyMargin;
+        const double margin = keep_flow ? 0.0 : kSimplifyMargin;
         tiles = std::min(report.points / 4, std::max(tiles, int64_t(std::ceil(double(tiles) * (1.0 + margin)))));
     }
 
@@ -254,8 +257,8 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         so.oriented = &oriented_once();
         so.reference_neighbors = uo.reference_neighbors;
         so.target_faces = final_base_faces;
-        // Not in adaptive mode: the operations it allows there cut across the flow (bent tube: 83% -> 75% aligned).
-        if (options.subdivision_levels > 0 && !options.adaptive) so.corner_floor = kCornerFloor;
+        // Not when keeping the flow: the operations it allows cut across it (bent tube: 83% -> 75% aligned).
+        if (options.subdivision_levels > 0 && !keep_flow) so.corner_floor = kCornerFloor;
         const SingularityStats s = reduce_singularities(mesh, *surface, bounds, so, &progress);
         report.singularity_rotations = s.rotations;
         report.singularity_vertex_rotations = s.vertex_rotations;

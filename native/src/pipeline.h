@@ -15,6 +15,9 @@ struct Options {
     int64_t leaf_size = 100;       //!< k of the paper: nodes holding more than k samples split
     bool adaptive = false;         //!< align="adaptive": robust principal axes (paper 5.1)
     int align_depth = 8;           //!< adaptive: nodes down to this depth may re-estimate their axes
+    //! adaptive with singularity reduction: axis mode's reduction rules (extra tiles to collapse, the
+    //! base corner floor before subdivision), trading flow for regular vertices; align="adaptive_regular".
+    bool regular_reduction = false;
     int threads = 0;               //!< kd-tree and leaf fit threads; 0: hardware concurrency
     int rectify_iterations = 0;    //!< tile rectification rounds (paper 5.2)
     int smooth_iterations = 0;     //!< constrained smoothing rounds (paper 5.2)

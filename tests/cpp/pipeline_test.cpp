@@ -155,6 +155,32 @@ TEST(Pipeline, RectificationKeepsTheGuarantees) {
     }
 }
 
+// align="adaptive_regular": adaptive's frames with axis mode's reduction rules, so 30% more tiles
+// are built and collapsed back to the same face count; without them (plain adaptive) none are.
+TEST(Pipeline, RegularReductionBuildsExtraTilesInAdaptiveMode) {
+    const auto cloud = noisy(ellipsoid(20000, Vec3(3, 1.5, 1)), 0.002);
+    Options o = faces(1000);
+    o.adaptive = true;
+    o.reduce_singularities = true;
+    o.subdivision_levels = 1;
+    Report flow, regular;
+    const Mesh a = run(cloud, o, &flow);
+    o.regular_reduction = true;
+    const Mesh b = run(cloud, o, &regular);
+    expect_guarantees(a);
+    expect_guarantees(b);
+    EXPECT_EQ(a.quads.size(), b.quads.size());
+    EXPECT_GE(double(regular.tiles), 1.25 * double(flow.tiles));
+    EXPECT_GT(regular.singularity_collapses, flow.singularity_collapses);
+    o.reduce_singularities = false;  // the rules are the reduction's: without it nothing changes
+    const Mesh c = run(cloud, o);
+    o.regular_reduction = false;
+    const Mesh d = run(cloud, o);
+    ASSERT_EQ(c.vertices.size(), d.vertices.size());
+    EXPECT_EQ(0, std::memcmp(c.vertices.data(), d.vertices.data(), c.vertices.size() * sizeof(Vec3)));
+    EXPECT_EQ(c.quads, d.quads);
+}
+
 TEST(Pipeline, ReportsStagesAndProgress) {
     const auto cloud = sphere(20000);
     std::vector<std::pair<std::string, double>> calls;
