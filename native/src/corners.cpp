@@ -1,6 +1,7 @@
 #include "corners.h"
 
 #include "exceptions.h"
+#include "principal_box.h"
 #include "vertex_faces.h"
 
 #include <algorithm>
@@ -50,13 +51,17 @@ std::vector<int32_t> quads_near(const Mesh& m, const VertexFaces& vf, size_t v) 
 }
 
 // Where a vertex was before the stage and what bounds its moves: its 2k nearest samples there,
-// their radius, how far from a sample it may end, and (found when first needed) the samples'
-// allowed mean distance to the quads near it. Depends on the mesh before the stage only, so it is
-// found once per vertex.
+// their radius, how far from a sample it may end, the box it may end in, and (found when first
+// needed) the samples' allowed mean distance to the quads near it. Depends on the mesh before the
+// stage only, so it is found once per vertex.
 struct Anchor {
     std::vector<uint32_t> near;
     std::vector<int32_t> faces;
     double radius = 0.0, gap = 0.0, limit = -1.0;
+    // The box of those samples and of the place before, in the samples' principal frame about their
+    // centroid, grown by a tenth of its size: across a part thinner than the samples' reach (a
+    // needle 1000:1:1) the local fit's projection may land well off the part (3.5 radii, measured).
+    PrincipalBox box;
 };
 
 Anchor anchor_of(const Mesh& original, size_t v, const SampleSurface& surface) {
@@ -65,6 +70,10 @@ Anchor anchor_of(const Mesh& original, size_t v, const SampleSurface& surface) {
     surface.nearest(before, 2 * surface.k(), a.near);
     for (uint32_t i : a.near) a.radius = std::max(a.radius, (surface.samples()[i].cast<double>() - before).norm());
     a.gap = std::max(surface.nearest_distance(before), 0.25 * a.radius);
+    a.box = principal_box(int64_t(a.near.size()),
+                          [&](int64_t i) -> Vec3 { return surface.samples()[a.near[size_t(i)]].cast<double>(); });
+    a.box.extend(before);
+    a.box.grow(0.1, 1e-3 * a.radius);
     return a;
 }
 
@@ -173,6 +182,7 @@ bool repair_vertex(Mesh& m, const Mesh& original, const VertexFaces& vf, size_t 
         Vec3 on = at;
         surface.project(at, on);
         const bool inside = (on - before).squaredNorm() <= reach2 && hull.contains(tangent(on)) &&
+                            a.box.contains(on) &&
                             surface.nearest_distance(on) <= a.gap;
         if (!inside || !score(on).better_than(start)) continue;
         m.vertices[v] = on;

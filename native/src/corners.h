@@ -40,8 +40,9 @@ struct CornerRepairStats {
 //! options.directions directions, steps options.first_step of its mean edge length halved down to
 //! 1/64; the result goes onto `surface`. A vertex stays within options.max_move of its mean edge
 //! length and within the radius of its 2k nearest samples (k of `surface`) of where it was before
-//! the stage, inside the box of its quads' other corners in its tangent plane, and near a sample
-//! (no farther than before, or a quarter of that radius). A move is kept only if the quads around
+//! the stage, inside the box of its quads' other corners in its tangent plane, inside the box of
+//! those samples and its place before in the samples' principal frame (grown by a tenth), and near
+//! a sample (no farther than before, or a quarter of that radius). A move is kept only if the quads around
 //! the vertex have no more folded ones (is_folded, untangle.h), then fewer bad ones, or as many and a better
 //! worst corner, and if the mean distance of those samples to the quads near the vertex stays
 //! within options.distance_tolerance of what it was before the stage. So the count of bad quads

@@ -191,7 +191,12 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     if (options.rectify_iterations > 0) {
         std::vector<Eigen::Matrix3d> frames;  // adaptive: each tile's own axes (empty: world axes)
         const std::vector<Eigen::AlignedBox3d> bounds = tile_frame_bounds(local.points, tree, frames);
-        rectify_tiles(mesh.vertices, tile_quads, options.rectify_iterations, &bounds, &frames, &progress);
+        // Adaptive mode: the frames' boxes may be loose across thin parts (tiles.h); axis mode keeps
+        // the paper's boxes alone.
+        const std::vector<PrincipalBox> principal =
+            options.adaptive ? tile_principal_boxes(local.points, tree) : std::vector<PrincipalBox>();
+        rectify_tiles(mesh.vertices, tile_quads, options.rectify_iterations, &bounds, &frames,
+                      options.adaptive ? &principal : nullptr, &progress);
     }
     clock.end();
 

@@ -57,12 +57,25 @@ std::vector<Eigen::AlignedBox3d> tile_frame_bounds(const std::vector<Vec3f>& poi
     return boxes;
 }
 
+std::vector<PrincipalBox> tile_principal_boxes(const std::vector<Vec3f>& points, const KdTree& tree) {
+    std::vector<PrincipalBox> boxes(tree.tile_nodes.size());
+    for (size_t t = 0; t < boxes.size(); ++t) {
+        const KdNode& node = tree.nodes[size_t(tree.tile_nodes[t])];
+        boxes[t] = principal_box(node.end - node.begin,
+                                 [&](int64_t i) -> Vec3 { return points[size_t(node.begin + i)].cast<double>(); });
+        boxes[t].grow(0.0, 0.1 * boxes[t].middle_size());
+    }
+    return boxes;
+}
+
 void rectify_tiles(std::vector<Vec3>& vertices, const std::vector<Quad>& tiles, int iterations,
                    const std::vector<Eigen::AlignedBox3d>* bounds, const std::vector<Eigen::Matrix3d>* frames,
-                   Progress* progress) {
+                   const std::vector<PrincipalBox>* principal, Progress* progress) {
     const bool oriented = frames && !frames->empty();
     if (oriented && frames->size() != tiles.size())
         throw InvalidInput("rectify_tiles: frames must hold one rotation per tile, or none");
+    if (principal && principal->size() != tiles.size())
+        throw InvalidInput("rectify_tiles: principal must hold one box per tile");
     for (int it = 0; it < iterations; ++it) {
         for (size_t t = 0; t < tiles.size(); ++t) {
             const Quad& q = tiles[t];
@@ -97,6 +110,8 @@ void rectify_tiles(std::vector<Vec3>& vertices, const std::vector<Quad>& tiles, 
                     for (Vec3* p : {&a, &b, &c, &d}) *p = p->cwiseMax(box.min()).cwiseMin(box.max());
                 }
             }
+            if (principal)
+                for (Vec3* p : {&a, &b, &c, &d}) *p = (*principal)[t].clamp(*p);
         }
         if (progress) progress->update(double(it + 1) / double(iterations));
     }

@@ -2,6 +2,7 @@
 // Section 3.3 of the paper: the four leaves of each tile node form one quad, ordered as the one of
 // the three possible quads with the smallest perimeter.
 #include "kdtree.h"
+#include "principal_box.h"
 #include "progress.h"
 #include "types.h"
 
@@ -24,13 +25,21 @@ std::vector<Quad> build_tiles(const KdTree& tree, const std::vector<Vec3>& verti
 //! With `frames` too (#T rotations, not empty), box t is in the coordinates of frame t (a point p
 //! is inside when frames[t]^T p is), so a tile of an adaptive tree stays in its samples' box
 //! along its own axes instead of being pushed along the world axes.
+//! With `principal` (#T boxes, tile_principal_boxes), each corner then stays inside box t too: the
+//! boxes above are along the tree's axes, loose across a thin part oblique to them.
 //! With `progress`, each round reports its fraction (and a cancel lands between rounds).
 void rectify_tiles(std::vector<Vec3>& vertices, const std::vector<Quad>& tiles, int iterations,
                    const std::vector<Eigen::AlignedBox3d>* bounds = nullptr,
-                   const std::vector<Eigen::Matrix3d>* frames = nullptr, Progress* progress = nullptr);
+                   const std::vector<Eigen::Matrix3d>* frames = nullptr,
+                   const std::vector<PrincipalBox>* principal = nullptr, Progress* progress = nullptr);
 
 //! #T boxes: the bounding box of each tile node's samples (tile t of tree.tile_nodes).
 std::vector<Eigen::AlignedBox3d> tile_bounds(const std::vector<Vec3f>& points, const KdTree& tree);
+
+//! #T boxes: each tile node's samples in their own principal frame, grown by a tenth of the box's
+//! middle side
+//! (a needle 1000:1:1 in adaptive mode: rectified corners 3.7 radii off its axis without them).
+std::vector<PrincipalBox> tile_principal_boxes(const std::vector<Vec3f>& points, const KdTree& tree);
 
 //! tile_bounds in each tile node's own frame (align="adaptive"): box t bounds R^T p over the
 //! tile's samples p, R = frame_of(tree, tile node), and `frames` gets the #T rotations R. For a

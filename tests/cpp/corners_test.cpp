@@ -154,3 +154,28 @@ TEST(CornerRepair, ThePipelineReportsWhatItRepaired) {
     EXPECT_EQ(p.quads, m.quads);  // only positions change
     EXPECT_EQ(plain.corners_bad_before, 0);
 }
+
+// Across a part thinner than the reach of a vertex's nearest samples the local fit is poor; the
+// repair keeps each vertex in the box of those samples (in their principal frame), so it raises no
+// spike off the part. A 1000:1:1 needle, measured: 1.12 radii off the axis at most before the
+// repair, 1.55 after it, 3.08 when the box was not kept.
+TEST(CornerRepair, RaisesNoSpikeOnANeedle) {
+    const std::vector<Vec3> cloud = ellipsoid(4000, Vec3(1000, 1, 1), 5);
+    Options o;
+    o.target_faces = 2000;
+    o.reduce_singularities = true;
+    o.subdivision_levels = 1;
+    o.smooth_iterations = 5;
+    o.adaptive = o.regular_reduction = true;  // the quality preset's alignment
+    Report plain;
+    const Mesh before = run_pipeline(cloud, o, &plain);
+    o.repair_corners = true;
+    Report r;
+    const Mesh m = run_pipeline(cloud, o, &r);
+    expect_closed(m);
+    EXPECT_LT(r.corners_bad_after, r.corners_bad_before);
+    double off_before = 0.0, off = 0.0;
+    for (const Vec3& v : before.vertices) off_before = std::max(off_before, std::hypot(v.y(), v.z()));
+    for (const Vec3& v : m.vertices) off = std::max(off, std::hypot(v.y(), v.z()));
+    EXPECT_LE(off, std::max(1.75, off_before)) << "before the repair " << off_before;
+}

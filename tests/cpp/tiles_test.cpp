@@ -201,3 +201,63 @@ TEST(Tiles, AdaptiveTilesStayInTheirSamplesBoxAlongTheirOwnAxes) {
     std::vector<Eigen::Matrix3d> too_few(frames.begin(), frames.end() - 1);
     EXPECT_THROW(rectify_tiles(framed, q, 1, &boxes, &too_few), InvalidInput);
 }
+
+// A thin part far below its alignment node: the frame box of a tile along a 1000:1:1 needle is
+// loose across it (its frame is tilted against the tile by a degree or two, over a tile 100 radii
+// long), so squaring pulls corners off the needle; the tile's box in its samples' own principal
+// frame (tile_principal_boxes) does not let it. Measured: unrectified 1.97 radii off the axis at
+// most (the leaf vertices, in their leaves' frame boxes), 4.59 rectified with the frame boxes
+// alone, 1.92 with the principal boxes too.
+TEST(Tiles, PrincipalBoxesKeepRectifiedCornersOnAThinPart) {
+    std::vector<Vec3f> pts = to_float(ellipsoid(4000, Vec3(1000, 1, 1), 1));
+    KdTreeOptions o;
+    o.adaptive = true;
+    const KdTree tree = build_kdtree(pts, 16, o);
+    std::vector<Eigen::Matrix3d> frames;
+    const auto boxes = tile_frame_bounds(pts, tree, frames);
+    const auto principal = tile_principal_boxes(pts, tree);
+    ASSERT_EQ(principal.size(), tree.tile_nodes.size());
+    LeafFitStats stats;
+    const std::vector<Vec3> fitted = fit_leaves(pts, tree, stats);
+    const std::vector<Quad> q = build_tiles(tree, fitted);
+    std::vector<Vec3> framed = fitted, bounded = fitted;
+    rectify_tiles(framed, q, 3, &boxes, &frames);
+    rectify_tiles(bounded, q, 3, &boxes, &frames, &principal);
+    const auto off_axis = [](const std::vector<Vec3>& v) {
+        double most = 0.0;
+        for (const Vec3& p : v) most = std::max(most, std::hypot(p.y(), p.z()));
+        return most;
+    };
+    const double before = off_axis(fitted), loose = off_axis(framed), tight = off_axis(bounded);
+    EXPECT_LE(tight, std::max(1.6, before)) << before << " " << loose;
+    EXPECT_GT(loose, 2.0 * tight) << before;
+    for (size_t t = 0; t < q.size(); ++t)
+        for (int32_t v : q[t]) EXPECT_LT(principal[t].box.exteriorDistance(principal[t].local(bounded[size_t(v)])), 1e-9);
+    // Boxes must match the tiles one to one.
+    std::vector<PrincipalBox> too_few(principal.begin(), principal.end() - 1);
+    EXPECT_THROW(rectify_tiles(bounded, q, 1, &boxes, &frames, &too_few), InvalidInput);
+}
+
+// The box is the samples' own: tight across a thin slab at any angle, and clamping moves only
+// points outside it.
+TEST(PrincipalBox, IsTightAcrossAnObliqueSlab) {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(0.9, Vec3(1, 2, 3).normalized()).toRotationMatrix();
+    std::vector<Vec3> p = flat_square(2000);  // [-1, 1]^2 in z = 0
+    for (Vec3& x : p) x = R * Vec3(10 * x.x(), 10 * x.y(), 0.0) + Vec3(5, -3, 2);
+    const PrincipalBox b = principal_box(int64_t(p.size()), [&](int64_t i) { return p[size_t(i)]; });
+    const Vec3 n = R.col(2);
+    const Vec3 centre = b.centre;
+    EXPECT_TRUE(b.contains(centre));
+    EXPECT_FALSE(b.contains(centre + 0.01 * n));  // the slab has no thickness
+    EXPECT_NEAR((b.clamp(centre + 0.5 * n) - centre).norm(), 0.0, 1e-9);
+    const Vec3 inside = p[7];
+    EXPECT_EQ(b.clamp(inside), inside);  // bit for bit
+    PrincipalBox grown = b;
+    grown.grow(0.0, 0.1 * b.middle_size());
+    EXPECT_NEAR(b.middle_size(), 20.0, 0.1);  // a 20 by 20 slab
+    EXPECT_TRUE(grown.contains(centre + 1.9 * n));
+    EXPECT_FALSE(grown.contains(centre + 2.1 * n));
+    const PrincipalBox none = principal_box(0, [&](int64_t i) { return p[size_t(i)]; });
+    EXPECT_TRUE(none.contains(Vec3(1e9, 0, 0)));
+    EXPECT_EQ(none.clamp(Vec3(1, 2, 3)), Vec3(1, 2, 3));
+}
