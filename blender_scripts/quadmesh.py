@@ -32,7 +32,7 @@ def script_args(argv):
     return argv[argv.index("--") + 1:] if "--" in argv else []
 
 
-def build_parser(presets=("raw", "quality")):
+def build_parser(presets=("raw", "quality"), align_modes=("axis", "adaptive", "adaptive_regular")):
     parser = argparse.ArgumentParser(
         prog="blender -b --factory-startup -P blender_scripts/quadmesh.py --",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -61,10 +61,12 @@ def build_parser(presets=("raw", "quality")):
     parser.add_argument("--topology", choices=("sphere", "auto"),
                         help="sphere: one closed genus-0 piece, as in the paper (default); auto: "
                              "separate pieces, handles and dropped debris found from the points")
-    parser.add_argument("--align", choices=("axis", "adaptive"),
-                        help="split planes: axis (default) or adaptive principal axes")
+    parser.add_argument("--align", choices=tuple(align_modes),
+                        help="split planes: axis (default), adaptive (principal axes; the "
+                             "singularity reduction keeps their flow) or adaptive_regular (the "
+                             "same axes; the reduction favours regular vertices over the flow)")
     parser.add_argument("--align-depth", type=int, metavar="D",
-                        help="with --align adaptive: kd-tree nodes down to depth D (root 0) may "
+                        help="with an adaptive --align: kd-tree nodes down to depth D (root 0) may "
                              "take their own principal axes (0-16, default 8)")
     parser.add_argument("--rectify", type=int, metavar="N", help="tile rectification rounds")
     parser.add_argument("--smooth", type=int, metavar="N",
@@ -234,7 +236,7 @@ def main(argv):
     scanquad = import_scanquad()
     from scanquad import pointio
 
-    args = build_parser(scanquad.PRESETS).parse_args(script_args(argv))
+    args = build_parser(scanquad.PRESETS, scanquad.api.ALIGN_MODES).parse_args(script_args(argv))
     try:
         jobs = plan(args, pointio.POINT_SUFFIXES)
     except ValueError as exc:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-ALIGN_MODES = ("axis", "adaptive")
+ALIGN_MODES = ("axis", "adaptive", "adaptive_regular")
 TOPOLOGY_MODES = ("sphere", "auto")
 
 # Named option sets. "raw" is the paper's plain output; "quality" is what we recommend to artists.
@@ -221,7 +221,12 @@ def quad_mesh(
     target_faces:       final face count (met to the nearest achievable 4T-2, times 4 per
                         subdivision level); None: use leaf_size.
     leaf_size:          k of the paper: nodes holding more than k samples are split.
-    align:              "axis" (the paper's default split planes) or "adaptive".
+    align:              "axis" (the paper's default split planes), "adaptive" (robust principal
+                        axes per node, paper 5.1: the quads follow the shape, and the singularity
+                        reduction keeps that flow) or "adaptive_regular" (the same axes, but the
+                        reduction may cut across the flow for regular vertices and well-shaped
+                        quads: more faces to collapse and a corner floor before subdivision, as
+                        in "axis").
     rectify_iterations: rounds of tile rectification before the interconnection.
     smooth_iterations:  rounds of constrained smoothing after the fill-up.
     subdivision_levels: Catmull-Clark levels after smoothing (0-3).
@@ -266,7 +271,7 @@ def quad_mesh(
                         is kept if it has fewer bad quads, no more folded ones and its samples
                         at most 5% farther. report["optimisation"]["unfolded_regions"] counts the
                         regions of a kept result (0 otherwise). Only positions change.
-    align_depth:        align="adaptive": kd-tree nodes down to this depth (root 0) may take
+    align_depth:        align="adaptive" or "adaptive_regular": kd-tree nodes down to this depth (root 0) may take
                         their own robust principal axes where their shape differs (0-16).
     threads:            threads for the kd-tree and the leaf fits; 0: all cores. The result is
                         the same for every thread count.

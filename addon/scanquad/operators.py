@@ -511,7 +511,7 @@ def draw_advanced_options(layout, holder):
     row.active = holder.untangle  # a second untangling: only with the first
     row.prop(holder, "unfold_pleats")
     row = layout.row()
-    row.active = holder.align == "adaptive"  # only adaptive alignment reads it
+    row.active = holder.align != "axis"  # only the adaptive alignments read it
     row.prop(holder, "align_depth")
     col = layout.column(align=True)
     col.prop(holder, "fill_weight_phi")

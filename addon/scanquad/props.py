@@ -162,8 +162,11 @@ def _option_flag(option, name, description):
 
 
 _ALIGN_TEXT = {
-    "axis": "Split along the bounding box's longest axis (the paper's default)",
-    "adaptive": "Split along robust principal axes (paper section 5.1)",
+    "axis": ("Axis", "Split along the bounding box's longest axis (the paper's default)"),
+    "adaptive": ("Adaptive", "Split along robust principal axes (paper section 5.1); the "
+                 "singularity reduction keeps the quads' flow along the shape"),
+    "adaptive_regular": ("Adaptive, Regular", "Split along robust principal axes; the singularity "
+                         "reduction may cut across the flow for regular vertices and well-shaped quads"),
 }
 _TOPOLOGY_TEXT = {
     "sphere": ("Sphere (genus 0)", "One closed genus-0 piece, as in the paper"),
@@ -202,7 +205,7 @@ def option_properties():
             description="One genus-0 piece, or the pieces and handles found in the points"),
         "align": EnumProperty(
             name="Alignment", default=_default("align"),
-            items=[(mode, mode.title(), _ALIGN_TEXT.get(mode, mode)) for mode in ALIGN_MODES],
+            items=[(mode,) + _ALIGN_TEXT.get(mode, (mode.title(), mode)) for mode in ALIGN_MODES],
             update=_mark_custom, description="How split planes are chosen"),
         "rectify_iterations": IntProperty(
             name="Rectify", default=_default("rectify_iterations"), min=0, max=1000,
@@ -242,7 +245,7 @@ def option_properties():
         "align_depth": IntProperty(
             name="Alignment Depth", default=_default("align_depth"), min=0, max=16,
             update=_mark_custom,
-            description="Adaptive alignment only: kd-tree nodes down to this depth (root 0) may "
+            description="Adaptive alignments only: kd-tree nodes down to this depth (root 0) may "
                         "take their own robust principal axes where their shape differs"),
         "fill_weight_phi": FloatProperty(
             name="Fill Edge-Length Weight", default=float(fill_weights[0]), min=0.0, max=1.0,

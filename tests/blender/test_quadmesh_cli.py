@@ -182,6 +182,9 @@ def test_flags_map_to_api_options():
     assert parse("--preset", "quality", "--no-unfold-pleats", "--no-repair-corners") == dict(
         scanquad.PRESETS["quality"], unfold_pleats=False, repair_corners=False)
     assert parse("--preset", "raw") == scanquad.PRESETS["raw"]
+    assert parse("--align", "adaptive_regular") == dict(align="adaptive_regular")
+    assert script.build_parser(scanquad.PRESETS, scanquad.api.ALIGN_MODES).parse_args(
+        ["in.xyz", "--align", "adaptive_regular"]).align == "adaptive_regular"
 
 
 def _read_obj_quads(path):

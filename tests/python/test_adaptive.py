@@ -1,5 +1,9 @@
 """align="adaptive" (paper 5.1): robust principal axes in the kd-tree. Orientation invariance
-(Figure 18), flow alignment on elongated shapes (Figure 13), and every SPEC guarantee."""
+(Figure 18), flow alignment on elongated shapes (Figure 13), and every SPEC guarantee; and
+align="adaptive_regular", the same axes with a reduction that trades flow for regular vertices."""
+
+import os
+import sys
 
 import numpy as np
 import pytest
@@ -17,6 +21,10 @@ from sq_helpers import (  # noqa: F401  (sys.path set by sq_helpers)
 )
 
 import scanquad
+from scanquad import api
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "blender_scripts"))
+import topology_clouds  # noqa: E402
 
 
 # ------------------------------------------------------------------------------- helpers
@@ -227,6 +235,56 @@ def test_align_depth_zero_aligns_the_root_only():
     assert flow_alignment(m, capsule_axis, OBLIQUE) >= 0.8
 
 
+# ------------------------------------------------------------------------ adaptive_regular
+
+def test_adaptive_regular_trades_flow_for_regular_vertices():
+    """The same frames as "adaptive", but the reduction builds 30% more tiles to collapse and keeps
+    a corner floor before subdivision, as "axis" does. Measured with the quality preset on the bent
+    tube: 84% of the edges aligned with "adaptive", 54% with "adaptive_regular", 35% with "axis"."""
+    cloud = bent_tube(30000) @ OBLIQUE.T
+    runs = {align: scanquad.quad_mesh(cloud, **dict(scanquad.PRESETS["quality"], align=align))
+            for align in ("axis", "adaptive", "adaptive_regular")}
+    for m in runs.values():
+        assert_guarantees(m)
+        assert len(m.quads) == len(runs["axis"].quads)
+    flow = {align: flow_alignment(m, bent_tube_axis, OBLIQUE) for align, m in runs.items()}
+    assert flow["axis"] + 0.1 < flow["adaptive_regular"] < flow["adaptive"] - 0.1, flow
+    collapses = {align: m.report["optimisation"]["singularity_collapses"] for align, m in runs.items()}
+    assert collapses["adaptive_regular"] > collapses["adaptive"], collapses
+
+
+def test_adaptive_regular_without_the_reduction_is_adaptive():
+    """Its two rules belong to the singularity reduction: without it the mesh is adaptive's, byte
+    for byte."""
+    cloud = CLOUDS["ellipsoid"]
+    a = scanquad.quad_mesh(cloud, align="adaptive", smooth_iterations=3, subdivision_levels=1)
+    b = scanquad.quad_mesh(cloud, align="adaptive_regular", smooth_iterations=3, subdivision_levels=1)
+    assert a.vertices.tobytes() == b.vertices.tobytes() and a.quads.tobytes() == b.quads.tobytes()
+
+
+@pytest.mark.parametrize("seed,faces", [(1, 2000), (2, 2000), (3, 2000), (2, 3000)])
+def test_adaptive_regular_leaves_no_bad_quad_on_clean_double_tori(seed, faces):
+    """The quality preset's bad quads on clean genus-2 clouds sit at the creases where the tubes
+    meet. Measured here with align="axis": 1, 1, 1 and 3 quads with a bad corner; none with
+    "adaptive_regular" (docs/benchmarks.md, "Bad corners on clean clouds")."""
+    points, genus, _ = topology_clouds.SYNTHETIC["double_torus"](seed=seed)
+    m = scanquad.quad_mesh(points, target_faces=faces, **dict(scanquad.PRESETS["quality"], align="adaptive_regular"))
+    check = scanquad.check_mesh(m.vertices, m.quads)
+    assert all(check[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), check
+    assert check["genus"] == genus == 2 and check["components"] == 1 and len(m.quads) == faces
+    quality = api.mesh_quality(points, m.vertices, m.quads)
+    assert round(quality["bad_corner_share"] * len(m.quads)) == 0
+    assert check["valence4_share"] >= 0.92
+
+
+def test_adaptive_regular_is_the_same_for_every_thread_count():
+    cloud = CLOUDS["bunny"]
+    options = dict(scanquad.PRESETS["quality"], align="adaptive_regular", target_faces=2000)
+    one = scanquad.quad_mesh(cloud, threads=1, **options)
+    two = scanquad.quad_mesh(cloud, threads=2, **options)
+    assert one.vertices.tobytes() == two.vertices.tobytes() and one.quads.tobytes() == two.quads.tobytes()
+
+
 # ---------------------------------------------------------------------------- guarantees
 
 def _clouds():
@@ -261,6 +319,12 @@ def test_every_guarantee_in_adaptive_mode(name):
     assert_guarantees(m)
     again = scanquad.quad_mesh(cloud, align="adaptive")
     assert m.vertices.tobytes() == again.vertices.tobytes() and m.quads.tobytes() == again.quads.tobytes()
+
+
+@pytest.mark.parametrize("name", sorted(CLOUDS))
+def test_every_guarantee_with_the_quality_preset_in_adaptive_regular_mode(name):
+    m = scanquad.quad_mesh(CLOUDS[name], **dict(scanquad.PRESETS["quality"], align="adaptive_regular"))
+    assert_guarantees(m)
 
 
 @pytest.mark.parametrize("target", [6, 10, 498, 1000])

@@ -101,9 +101,9 @@ def test_bad_leaf_size(cloud, value):
     rejects(cloud, "leaf_size", leaf_size=value)
 
 
-@pytest.mark.parametrize("value", ["diagonal", "AXIS", None, 1])
+@pytest.mark.parametrize("value", ["diagonal", "AXIS", None, 1, "adaptive-regular"])
 def test_bad_align(cloud, value):
-    rejects(cloud, "align", align=value)
+    rejects(cloud, "align", "axis, adaptive, adaptive_regular", align=value)
 
 
 def test_bad_subdivision_levels(cloud):
