@@ -33,9 +33,12 @@ PRESETS = {
     # What we recommend to artists (docs/benchmarks.md, "Mesh optimisation"): a quarter of the faces
     # optimised, then one Catmull-Clark level projected onto the scan and relaxed again, so three
     # vertices in four are regular by construction. topology "auto": the genus and the separate
-    # pieces come from the data ("Topology from the data").
+    # pieces come from the data ("Topology from the data"). align "adaptive_regular": the shape's
+    # own axes, so the result depends less on how the scan lies, and the reduction free to trade
+    # flow for regular vertices and well-shaped quads (the clean clouds' bad quads: 24 in axis mode,
+    # 3 with it, "Bad corners on clean clouds").
     "quality": {
-        "align": "axis",
+        "align": "adaptive_regular",
         "topology": "auto",
         "rectify_iterations": 3,
         "smooth_iterations": 20,

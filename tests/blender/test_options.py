@@ -67,6 +67,8 @@ def test_property_ranges_match_the_api():
                          ("fill_weight_phi", 0, 1)):
         assert (rna[name].hard_min, rna[name].hard_max) == (lo, hi), name
     assert [item.identifier for item in rna["topology"].enum_items] == list(api.TOPOLOGY_MODES)
+    assert [item.identifier for item in rna["align"].enum_items] == list(api.ALIGN_MODES)
+    assert rna["align"].enum_items["adaptive_regular"].name == "Adaptive, Regular"
     assert rna["topology"].enum_items["sphere"].name == "Sphere (genus 0)"
     assert rna["topology"].enum_items["auto"].name == "From the Data"
     assert rna["reduce_singularities"].name == "Reduce Singularities"
@@ -199,7 +201,7 @@ def test_untangle_and_corner_repair_move_vertices_only_on_a_real_scan(scene):
     # The bundled bunny scan at 2000 faces with the singularity reduction has folds and bad corners.
     path = os.path.join(os.path.dirname(__file__), "..", "data", "bunny.ply")
     points = pointio.read_points(path)
-    base = dict(preset="custom", resolution="FACES", target_faces=2000, topology="sphere",
+    base = dict(preset="custom", resolution="FACES", target_faces=2000, topology="sphere", align="axis",
                 rectify_iterations=0, smooth_iterations=0, subdivision_levels=0,
                 reduce_singularities=True)
     runs = {}
@@ -220,7 +222,7 @@ def test_unfold_pleats_moves_vertices_only_on_a_real_scan(scene):
     # The bundled bunny, raw output with the untangling (measured: 299 bad quads, 272 with the unfolding).
     path = os.path.join(os.path.dirname(__file__), "..", "data", "bunny.ply")
     points = pointio.read_points(path)
-    base = dict(preset="custom", resolution="FACES", target_faces=2000, topology="sphere",
+    base = dict(preset="custom", resolution="FACES", target_faces=2000, topology="sphere", align="axis",
                 rectify_iterations=0, smooth_iterations=0, subdivision_levels=0,
                 reduce_singularities=False, untangle=True, repair_corners=False)
     v0, q0, r0, _ = _mesh("Bunny", points, **base, unfold_pleats=False)
@@ -269,6 +271,7 @@ def test_sphere_result_line_has_no_topology(scene):
     ("fill_weight_phi", 0.5, 0.9),
     ("fill_size_weight", 0.0, 5.0),
     ("align", "axis", "adaptive"),
+    ("align", "adaptive", "adaptive_regular"),
 ])
 def test_option_changes_the_result(scene, option, base, changed):
     v0, q0, _, _ = _mesh(**CUSTOM, **{option: base})
@@ -283,7 +286,9 @@ def test_alignment_depth_matters_with_adaptive_alignment(scene):
 
 
 def test_fill_data_weight(scene):
-    sphere = dict(CUSTOM, topology="sphere")
+    # Axis mode: on this clean cloud the data term changes the fill-up of axis mode's finer tree
+    # (the reduction's extra tiles), while the adaptive alignments' fill-ups choose the same quads.
+    sphere = dict(CUSTOM, topology="sphere", align="axis")
     v0, q0, _, _ = _mesh(**sphere, use_fill_data_weight=False)
     v1, q1, _, _ = _mesh(**sphere, use_fill_data_weight=True, fill_data_weight=0.0)
     np.testing.assert_array_equal(q0, q1)  # None is 0 with topology "sphere"

@@ -27,6 +27,12 @@ from scanquad import api  # noqa: E402
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "blender_scripts"))
 import topology_clouds  # noqa: E402
 
+# The stage tests below that name a cloud, a seed and a face count were measured with the quality
+# preset's options in axis mode, its alignment until it took "adaptive_regular" (docs/benchmarks.md,
+# "Bad corners on clean clouds"); they keep that alignment so each still meets the case it was
+# written for (the folds, doublets and bad quads it counts).
+QUALITY_AXIS = dict(scanquad.PRESETS["quality"], align="axis")
+
 
 def _bunny():
     return read_binary_ply_xyz(BUNNY)
@@ -183,7 +189,7 @@ def test_untangle_leaves_fewer_bad_corners_on_a_torus_with_the_quality_preset():
     runs = {}
     for flag in (False, True):
         m = scanquad.quad_mesh(pts, target_faces=3000,
-                               **dict(scanquad.PRESETS["quality"], untangle=flag, repair_corners=False))
+                               **dict(QUALITY_AXIS, untangle=flag, repair_corners=False))
         c = scanquad.check_mesh(m.vertices, m.quads)
         assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
         assert c["genus"] == genus and c["components"] == 1 and len(m.quads) == 3000, c
@@ -267,9 +273,10 @@ def test_untangle_reports_and_keeps_the_faces():
 
 
 def _meshed_torus(seed, faces, preset="quality"):
-    """A clean torus cloud meshed with a preset, checked against the SPEC guarantees."""
+    """A clean torus cloud meshed with a preset in axis mode (see QUALITY_AXIS), checked against
+    the SPEC guarantees."""
     pts = topology_clouds.SYNTHETIC["torus"](seed=seed)[0]
-    m = scanquad.quad_mesh(pts, target_faces=faces, **scanquad.PRESETS[preset])
+    m = scanquad.quad_mesh(pts, target_faces=faces, **dict(scanquad.PRESETS[preset], align="axis"))
     c = scanquad.check_mesh(m.vertices, m.quads)
     assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
     assert c["genus"] == 1 and len(m.quads) == faces
@@ -301,7 +308,8 @@ def test_the_reduction_leaves_no_vertex_of_valence_two(preset, seed, faces):
     assert round(q["bad_corner_share"] * faces) == 0
     # The retiling and the collapses after it are deterministic, whatever the thread count.
     for threads in (1, 2):
-        again = scanquad.quad_mesh(pts, target_faces=faces, threads=threads, **scanquad.PRESETS[preset])
+        again = scanquad.quad_mesh(pts, target_faces=faces, threads=threads,
+                                   **dict(scanquad.PRESETS[preset], align="axis"))
         assert np.array_equal(m.quads, again.quads) and np.array_equal(m.vertices, again.vertices)
 
 
@@ -315,7 +323,7 @@ def test_corner_repair_mends_most_bad_quads_of_the_quality_preset(name, seed, fa
     runs = {}
     for flag in (False, True):
         # The repair alone: the pleat unfolding repairs again where it leaves bad quads (tested below).
-        options = dict(scanquad.PRESETS["quality"], repair_corners=flag, unfold_pleats=False)
+        options = dict(QUALITY_AXIS, repair_corners=flag, unfold_pleats=False)
         m = scanquad.quad_mesh(pts, target_faces=faces, **options)
         c = scanquad.check_mesh(m.vertices, m.quads)
         assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
@@ -342,7 +350,7 @@ def test_unfold_pleats_opens_the_folds_the_untangling_leaves(name, seed, faces, 
     pts = topology_clouds.SYNTHETIC[name](seed=seed)[0]
     runs = {}
     for flag in (False, True):
-        m = scanquad.quad_mesh(pts, target_faces=faces, **dict(scanquad.PRESETS["quality"], unfold_pleats=flag))
+        m = scanquad.quad_mesh(pts, target_faces=faces, **dict(QUALITY_AXIS, unfold_pleats=flag))
         c = scanquad.check_mesh(m.vertices, m.quads)
         assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
         assert c["genus"] == 1 and c["components"] == 1 and len(m.quads) == faces, c
@@ -357,7 +365,7 @@ def test_unfold_pleats_opens_the_folds_the_untangling_leaves(name, seed, faces, 
     # The relaxed folds stay on the scan (measured: mean distance +3.8% on the torus, +0.2% on the mug).
     assert after["mean_distance"] <= 1.05 * before["mean_distance"]
     # Deterministic, whatever the thread count.
-    again = scanquad.quad_mesh(pts, target_faces=faces, threads=1, **scanquad.PRESETS["quality"])
+    again = scanquad.quad_mesh(pts, target_faces=faces, threads=1, **QUALITY_AXIS)
     assert np.array_equal(unfolded.vertices, again.vertices)
 
 
@@ -387,7 +395,7 @@ def test_unfold_pleats_does_not_run_without_bad_quads():
     assert "unfold" not in m.report["seconds"] and m.report["optimisation"]["unfolded_regions"] == 0
 
 
-@pytest.mark.parametrize("name", ["sphere", "torus", "mug", "two_spheres", "sphere_outliers"])
+@pytest.mark.parametrize("name", ["sphere", "torus", "double_torus", "mug", "two_spheres", "sphere_outliers"])
 def test_quality_preset_leaves_no_bad_corner_on_clean_clouds(name):
     # 3000 faces, seed 0. docs/benchmarks.md has 5 seeds of each at 2000, 3000 and 4000 faces: the
     # clouds without handles have none in 45 of 45 runs, the torus and the mug in 24 of 30.
@@ -412,11 +420,14 @@ def test_quality_reduction_collapses_folded_quads_on_a_torus():
 
 def test_corner_repair_makes_no_spikes_on_a_needle():
     # A 1000:1:1 ellipsoid: the samples' local fit is poor across the needle. Without the tangent
-    # box and the nearest-sample bound, mended vertices stood up to 3.9 off the axis (radius 1).
+    # box and the nearest-sample bound, mended vertices stood up to 3.9 off the axis (radius 1);
+    # without the box of the nearest samples, 1.95 in axis mode and 3.18 with "adaptive_regular";
+    # 1.44 and 1.50 with it (largest |y| or |z|).
     rng = np.random.default_rng(0)
     p = rng.normal(size=(4000, 3))
     p = p / np.linalg.norm(p, axis=1, keepdims=True) * [1000.0, 1.0, 1.0]
-    m = scanquad.quad_mesh(p, target_faces=2000, **scanquad.PRESETS["quality"])
-    opt = m.report["optimisation"]
-    assert opt["corners_bad_after"] < opt["corners_bad_before"]
-    assert np.abs(m.vertices[:, 1:]).max() <= 2.0
+    for options in (scanquad.PRESETS["quality"], QUALITY_AXIS):
+        m = scanquad.quad_mesh(p, target_faces=2000, **options)
+        opt = m.report["optimisation"]
+        assert opt["corners_bad_after"] < opt["corners_bad_before"]
+        assert np.abs(m.vertices[:, 1:]).max() <= 1.75
