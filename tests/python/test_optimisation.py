@@ -422,7 +422,7 @@ def test_corner_repair_makes_no_spikes_on_a_needle():
     # A 1000:1:1 ellipsoid: the samples' local fit is poor across the needle. Without the tangent
     # box and the nearest-sample bound, mended vertices stood up to 3.9 off the axis (radius 1);
     # without the box of the nearest samples, 1.95 in axis mode and 3.18 with "adaptive_regular";
-    # 1.44 and 1.50 with it (largest |y| or |z|).
+    # 1.44 and 1.26 with it and adaptive rectification's principal boxes (largest |y| or |z|).
     rng = np.random.default_rng(0)
     p = rng.normal(size=(4000, 3))
     p = p / np.linalg.norm(p, axis=1, keepdims=True) * [1000.0, 1.0, 1.0]
