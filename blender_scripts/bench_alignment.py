@@ -65,15 +65,20 @@ def invariance_table():
     print("|---|---|---|" + "---|" * len(rotations))
     for cname, cloud in clouds.items():
         diag = float(np.linalg.norm(cloud.max(axis=0) - cloud.min(axis=0)))
-        for align in ("axis", "adaptive"):
-            base = scanquad.quad_mesh(cloud, align=align)
+        modes = [(align, {"align": align}) for align in ("axis", "adaptive")]
+        modes += [("%s + quality" % align, dict(scanquad.PRESETS["quality"], align=align))
+                  for align in ("axis", "adaptive_regular")]
+        for label, options in modes:
+            base = scanquad.quad_mesh(cloud, **options)
             cells = []
             for _, R in rotations:
-                m = scanquad.quad_mesh(cloud @ R.T, align=align)
+                m = scanquad.quad_mesh(cloud @ R.T, **options)
                 cells.append("%.1f%% (%d faces)" % (100 * coinciding_share(base, m, R, diag), len(m.quads)))
-            print("| %s | %s | %d | %s |" % (cname, align, len(base.quads), " | ".join(cells)))
+            print("| %s | %s | %d | %s |" % (cname, label, len(base.quads), " | ".join(cells)))
+            sys.stdout.flush()
     print("\nCells: share of vertices within 0.5% of the bounding-box diagonal of the nearest vertex of "
-          "the as-is mesh, after undoing the rotation (goal for adaptive: at least 95%, same face count).\n")
+          "the as-is mesh, after undoing the rotation (goal for adaptive: at least 95%, same face count). "
+          "\"+ quality\": scanquad.PRESETS[\"quality\"] with that alignment.\n")
 
 
 def flow_table():
@@ -84,7 +89,8 @@ def flow_table():
         ("bent tube (120k)", bent_tube(120000), bent_tube_axis, bent_tube_body),
     ]
     quality = dict(scanquad.PRESETS["quality"], align="adaptive")
-    modes = [("axis", {"align": "axis"}), ("adaptive", {"align": "adaptive"}), ("adaptive + quality", quality)]
+    modes = [("axis", {"align": "axis"}), ("adaptive", {"align": "adaptive"}), ("adaptive + quality", quality),
+             ("adaptive_regular + quality", dict(quality, align="adaptive_regular"))]
     print("### Flow alignment (Figure 13)\n")
     print("| shape, oblique | align | faces | edges aligned (all) | edges aligned (body, no caps) |")
     print("|---|---|---|---|---|")

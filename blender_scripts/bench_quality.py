@@ -10,13 +10,14 @@ and max distance from the samples to the surface (in thousandths of the cloud's 
 diagonal), and seconds (the run's total, and what the option adds to the raw run).
 
     PYTHONPATH=addon /usr/bin/python3 blender_scripts/bench_quality.py [--deb PATH] [--markdown]
-        [--clouds bunny,kitten,hippo,armadillo] [--repeat N] [--sweep] [--clean N]
+        [--clouds bunny,kitten,hippo,armadillo] [--repeat N] [--sweep] [--clean N] [--align MODE]
 
 --sweep: instead, the quality and detail presets at half, once and twice each cloud's face count.
 --clean N: instead, the quality preset with and without repair_corners on the clean synthetic
 clouds of topology_clouds.py (N seeds each, at 2000, 3000 and 4000 faces): quads with a bad corner,
 how many of them are folded or touch a folded quad (facing against the samples' own orientation),
 the folded quads, and the mean distance.
+--align MODE: the presets' alignment replaced by MODE (in every table), to compare the modes.
 
 The CGAL clouds come from, in order: --deb, /var/cache/apt/archives/libcgal-demo_*.deb, the
 installed package's /usr/share/doc/libcgal-dev/data.tar.gz, or `apt-get download libcgal-demo`
@@ -198,8 +199,16 @@ def load_clouds(names, deb):
     return clouds
 
 
-def configurations():
-    raw = dict(scanquad.PRESETS["raw"])
+def preset(name, align=None):
+    """The options of a preset, with its alignment replaced by `align` when given."""
+    options = dict(scanquad.PRESETS[name])
+    if align:
+        options["align"] = align
+    return options
+
+
+def configurations(align=None):
+    raw = preset("raw", align)
     return [
         ("raw", raw),
         ("rectify_iterations=3", dict(raw, rectify_iterations=3)),
@@ -210,8 +219,10 @@ def configurations():
         ("repair_corners", dict(raw, repair_corners=True)),
         ("subdivision_levels=1, no projection", dict(raw, subdivision_levels=1, project_subdivision=False)),
         ("subdivision_levels=1", dict(raw, subdivision_levels=1)),
-        ("detail preset", dict(scanquad.PRESETS["detail"])),
-        ("quality preset", dict(scanquad.PRESETS["quality"])),
+        ("detail preset", preset("detail", align)),
+        ("quality preset", preset("quality", align)),
+        # The preset in the paper's axis mode (its alignment before "adaptive_regular"), to compare.
+        ("quality preset, align=axis", dict(preset("quality"), align="axis")),
     ]
 
 
@@ -239,7 +250,7 @@ def measure(points, faces, options, repeat, truth=None):
     }
 
 
-def sweep(clouds, truths, repeat):
+def sweep(clouds, truths, repeat, align=None):
     """The quality and detail presets at 1/2, 1 and 2 times FACES: one Markdown row per run, then
     the range and mean of each column and how many runs reach 92% valence 4."""
     print("| cloud | faces | preset | valence 4 | bad corners | inward | mean dist | seconds |")
@@ -249,21 +260,21 @@ def sweep(clouds, truths, repeat):
     for name, points in clouds.items():
         for scale in (0.5, 1.0, 2.0):
             faces = int(FACES.get(name, 2000) * scale)
-            for preset in figures:
-                r = measure(points, faces, dict(scanquad.PRESETS[preset]), repeat, truths.get(name))
+            for kind in figures:
+                r = measure(points, faces, preset(kind, align), repeat, truths.get(name))
                 failed |= not r["ok"]
-                figures[preset].append(r)
+                figures[kind].append(r)
                 inward = "-" if r["inward"] is None else "%.1f%%" % (100 * r["inward"])
                 print("| %s | %d | %s | %.1f%% | %.1f%% | %s | %.3f | %.2f |%s" % (
-                    name, r["faces"], preset, 100 * r["v4"], 100 * r["bad"], inward, r["mean"], r["seconds"],
+                    name, r["faces"], kind, 100 * r["v4"], 100 * r["bad"], inward, r["mean"], r["seconds"],
                     "" if r["ok"] else " GUARANTEE FAILED"))
                 sys.stdout.flush()
     print()
-    for preset, rows in figures.items():
+    for kind, rows in figures.items():
         v4 = [100 * r["v4"] for r in rows]
         bad = [100 * r["bad"] for r in rows]
         print("%s: %d runs; valence 4 %.1f-%.1f%% (mean %.1f%%), %d reach 92%%; bad corners %.1f-%.1f%% (mean %.2f%%)"
-              % (preset, len(rows), min(v4), max(v4), sum(v4) / len(v4), sum(v >= 92.0 for v in v4),
+              % (kind, len(rows), min(v4), max(v4), sum(v4) / len(v4), sum(v >= 92.0 for v in v4),
                  min(bad), max(bad), sum(bad) / len(bad)))
     return 1 if failed else 0
 
@@ -271,7 +282,7 @@ def sweep(clouds, truths, repeat):
 CLEAN_FACES = (2000, 3000, 4000)
 
 
-def clean(seeds):
+def clean(seeds, align=None):
     """The quality preset with and without the corner repair on the clean synthetic clouds of
     topology_clouds (SEEDS seeds each, at each of CLEAN_FACES): bad-corner quads per run, how many
     of them are folded or touch a folded quad, the folded quads (against the samples' own
@@ -293,7 +304,7 @@ def clean(seeds):
                 diag = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
                 for flag in (False, True):
                     m = scanquad.quad_mesh(points, target_faces=faces,
-                                           **dict(scanquad.PRESETS["quality"], repair_corners=flag))
+                                           **dict(preset("quality", align), repair_corners=flag))
                     check = scanquad.check_mesh(m.vertices, m.quads)
                     failed |= not all(check[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward"))
                     quality = api.mesh_quality(points, m.vertices, m.quads, folds=flag)
@@ -331,15 +342,17 @@ def main(argv=None):
     parser.add_argument("--clean", type=int, metavar="SEEDS",
                         help="instead: the quality preset with and without repair_corners on the "
                              "clean synthetic clouds, SEEDS seeds each at 2000, 3000 and 4000 faces")
+    parser.add_argument("--align", choices=api.ALIGN_MODES,
+                        help="replace the presets' alignment by this mode in every table")
     args = parser.parse_args(argv)
     if args.clean:
-        return clean(args.clean)
+        return clean(args.clean, args.align)
     clouds = load_clouds([c for c in args.clouds.split(",") if c], args.deb)
     truths = load_truths(list(clouds), args.deb)
     if args.sweep:
-        return sweep(clouds, truths, args.repeat)
-    for preset in ("detail", "quality"):
-        print("# %s preset: %r" % (preset, scanquad.PRESETS[preset]))
+        return sweep(clouds, truths, args.repeat, args.align)
+    for name in ("detail", "quality"):
+        print("# %s preset: %r" % (name, preset(name, args.align)))
     failed = False
     for name, points in clouds.items():
         faces = FACES.get(name, 2000)
@@ -350,7 +363,7 @@ def main(argv=None):
             print("| option | faces | valence 4 | bad corners | reflex | inward | mean dist | max dist | seconds | added |")
             print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
         raw_seconds = None
-        for label, options in configurations():
+        for label, options in configurations(args.align):
             r = measure(points, faces, options, args.repeat, truths.get(name))
             failed |= not r["ok"]
             raw_seconds = r["seconds"] if raw_seconds is None else raw_seconds
