@@ -243,7 +243,7 @@ TEST(Tiles, PrincipalBoxesKeepRectifiedCornersOnAThinPart) {
 TEST(PrincipalBox, IsTightAcrossAnObliqueSlab) {
     const Eigen::Matrix3d R = Eigen::AngleAxisd(0.9, Vec3(1, 2, 3).normalized()).toRotationMatrix();
     std::vector<Vec3> p = flat_square(2000);  // [-1, 1]^2 in z = 0
-    for (Vec3& x : p) x = R * Vec3(10 * x.x(), 10 * x.y(), 0.0) + Vec3(5, -3, 2);
+    for (Vec3& x : p) x = R * Vec3(10 * x.x(), 4 * x.y(), 0.0) + Vec3(5, -3, 2);  // 20 by 8
     const PrincipalBox b = principal_box(int64_t(p.size()), [&](int64_t i) { return p[size_t(i)]; });
     const Vec3 n = R.col(2);
     const Vec3 centre = b.centre;
@@ -254,9 +254,9 @@ TEST(PrincipalBox, IsTightAcrossAnObliqueSlab) {
     EXPECT_EQ(b.clamp(inside), inside);  // bit for bit
     PrincipalBox grown = b;
     grown.grow(0.0, 0.1 * b.middle_size());
-    EXPECT_NEAR(b.middle_size(), 20.0, 0.1);  // a 20 by 20 slab
-    EXPECT_TRUE(grown.contains(centre + 1.9 * n));
-    EXPECT_FALSE(grown.contains(centre + 2.1 * n));
+    EXPECT_NEAR(b.middle_size(), 8.0, 0.5);  // its principal axes are near its sides
+    EXPECT_TRUE(grown.contains(centre + 0.75 * n));
+    EXPECT_FALSE(grown.contains(centre + 0.9 * n));
     const PrincipalBox none = principal_box(0, [&](int64_t i) { return p[size_t(i)]; });
     EXPECT_TRUE(none.contains(Vec3(1e9, 0, 0)));
     EXPECT_EQ(none.clamp(Vec3(1, 2, 3)), Vec3(1, 2, 3));
