@@ -203,11 +203,11 @@ TEST(Tiles, AdaptiveTilesStayInTheirSamplesBoxAlongTheirOwnAxes) {
 }
 
 // A thin part far below its alignment node: the frame box of a tile along a 1000:1:1 needle is
-// loose across it (its frame is tilted against the tile by a degree or two, over a tile 100 radii
-// long), so squaring pulls corners off the needle; the tile's box in its samples' own principal
-// frame (tile_principal_boxes) does not let it. Measured: unrectified 1.97 radii off the axis at
-// most (the leaf vertices, in their leaves' frame boxes), 4.59 rectified with the frame boxes
-// alone, 1.92 with the principal boxes too.
+// loose across it (its frame comes from an alignment node above, and slightly off a tile many
+// radii long it spans far across), so squaring pulls corners off the needle; the tile's box in
+// its samples' own principal frame (tile_principal_boxes) does not let it. Measured: unrectified
+// 1.97 radii off the axis at most (the leaf vertices, in their leaves' frame boxes), 4.59
+// rectified with the frame boxes alone, 1.92 with the principal boxes too.
 TEST(Tiles, PrincipalBoxesKeepRectifiedCornersOnAThinPart) {
     std::vector<Vec3f> pts = to_float(ellipsoid(4000, Vec3(1000, 1, 1), 1));
     KdTreeOptions o;
