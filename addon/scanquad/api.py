@@ -36,7 +36,7 @@ PRESETS = {
     # pieces come from the data ("Topology from the data"). align "adaptive_regular": the shape's
     # own axes, so the result depends less on how the scan lies, and the reduction free to trade
     # flow for regular vertices and well-shaped quads (the clean clouds' bad quads: 24 in axis mode,
-    # 3 with it, "Bad corners on clean clouds").
+    # 3 with it; "Mesh optimisation", "The quality preset's alignment").
     "quality": {
         "align": "adaptive_regular",
         "topology": "auto",
@@ -274,8 +274,9 @@ def quad_mesh(
                         is kept if it has fewer bad quads, no more folded ones and its samples
                         at most 5% farther. report["optimisation"]["unfolded_regions"] counts the
                         regions of a kept result (0 otherwise). Only positions change.
-    align_depth:        align="adaptive" or "adaptive_regular": kd-tree nodes down to this depth (root 0) may take
-                        their own robust principal axes where their shape differs (0-16).
+    align_depth:        align="adaptive" or "adaptive_regular": kd-tree nodes down to this
+                        depth (root 0) may take their own robust principal axes where their
+                        shape differs (0-16).
     threads:            threads for the kd-tree and the leaf fits; 0: all cores. The result is
                         the same for every thread count.
     """

@@ -286,8 +286,8 @@ def test_alignment_depth_matters_with_adaptive_alignment(scene):
 
 
 def test_fill_data_weight(scene):
-    # Axis mode: on this clean cloud the data term changes the fill-up of axis mode's finer tree
-    # (the reduction's extra tiles), while the adaptive alignments' fill-ups choose the same quads.
+    # Axis mode: on this clean cloud the data term changes the quality mesh in axis mode; with the
+    # adaptive alignments the fill-ups choose the same quads at weights 0 and 5 (measured).
     sphere = dict(CUSTOM, topology="sphere", align="axis")
     v0, q0, _, _ = _mesh(**sphere, use_fill_data_weight=False)
     v1, q1, _, _ = _mesh(**sphere, use_fill_data_weight=True, fill_data_weight=0.0)

@@ -266,7 +266,8 @@ def test_adaptive_regular_without_the_reduction_is_adaptive():
 def test_adaptive_regular_leaves_no_bad_quad_on_clean_double_tori(seed, faces):
     """The quality preset's bad quads on clean genus-2 clouds sit at the creases where the tubes
     meet. Measured here with align="axis": 1, 1, 1 and 3 quads with a bad corner; none with
-    "adaptive_regular" (docs/benchmarks.md, "Bad corners on clean clouds")."""
+    "adaptive_regular" (docs/benchmarks.md, "Mesh optimisation", "The quality preset's
+    alignment")."""
     points, genus, _ = topology_clouds.SYNTHETIC["double_torus"](seed=seed)
     m = scanquad.quad_mesh(points, target_faces=faces, **dict(scanquad.PRESETS["quality"], align="adaptive_regular"))
     check = scanquad.check_mesh(m.vertices, m.quads)

@@ -29,8 +29,8 @@ import topology_clouds  # noqa: E402
 
 # The stage tests below that name a cloud, a seed and a face count were measured with the quality
 # preset's options in axis mode, its alignment until it took "adaptive_regular" (docs/benchmarks.md,
-# "Bad corners on clean clouds"); they keep that alignment so each still meets the case it was
-# written for (the folds, doublets and bad quads it counts).
+# "Mesh optimisation", "The quality preset's alignment"); they keep that alignment so each still
+# meets the case it was written for (the folds, doublets and bad quads it counts).
 QUALITY_AXIS = dict(scanquad.PRESETS["quality"], align="axis")
 
 
