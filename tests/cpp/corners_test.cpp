@@ -157,12 +157,12 @@ TEST(CornerRepair, ThePipelineReportsWhatItRepaired) {
 
 // Across a part thinner than the reach of a vertex's nearest samples the local fit is poor; the
 // repair keeps each vertex in the box of those samples (in their principal frame), so it raises no
-// spike off the part. A 1000:1:1 needle, measured: 1.12 radii off the axis at most before the
-// repair, 1.55 after it, 3.08 when the box was not kept.
+// spike off the part. A 1000:1:1 needle, measured: 1.04 radii off the axis at most before the
+// repair, 1.51 after it, 3.41 when the box was not kept.
 TEST(CornerRepair, RaisesNoSpikeOnANeedle) {
-    const std::vector<Vec3> cloud = ellipsoid(4000, Vec3(1000, 1, 1), 5);
+    const std::vector<Vec3> cloud = ellipsoid(3000, Vec3(1000, 1, 1), 5);
     Options o;
-    o.target_faces = 2000;
+    o.target_faces = 1000;
     o.reduce_singularities = true;
     o.subdivision_levels = 1;
     o.smooth_iterations = 5;

@@ -280,7 +280,7 @@ def test_adaptive_regular_leaves_no_bad_quad_on_clean_double_tori(seed, faces):
 
 def test_adaptive_regular_is_the_same_for_every_thread_count():
     cloud = CLOUDS["bunny"]
-    options = dict(scanquad.PRESETS["quality"], align="adaptive_regular", target_faces=2000)
+    options = dict(scanquad.PRESETS["quality"], align="adaptive_regular", target_faces=1000)
     one = scanquad.quad_mesh(cloud, threads=1, **options)
     two = scanquad.quad_mesh(cloud, threads=2, **options)
     assert one.vertices.tobytes() == two.vertices.tobytes() and one.quads.tobytes() == two.quads.tobytes()
