@@ -193,10 +193,10 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         const std::vector<Eigen::AlignedBox3d> bounds = tile_frame_bounds(local.points, tree, frames);
         // Adaptive mode: the frames' boxes may be loose across thin parts (tiles.h); axis mode keeps
         // the paper's boxes alone.
-        const std::vector<PrincipalBox> principal =
-            options.adaptive ? tile_principal_boxes(local.points, tree) : std::vector<PrincipalBox>();
+        std::vector<PrincipalBox> principal;
+        if (options.adaptive) principal = tile_principal_boxes(local.points, tree);
         rectify_tiles(mesh.vertices, tile_quads, options.rectify_iterations, &bounds, &frames,
-                      options.adaptive ? &principal : nullptr, &progress);
+                      principal.empty() ? nullptr : &principal, &progress);
     }
     clock.end();
 

@@ -37,8 +37,8 @@ void rectify_tiles(std::vector<Vec3>& vertices, const std::vector<Quad>& tiles, 
 std::vector<Eigen::AlignedBox3d> tile_bounds(const std::vector<Vec3f>& points, const KdTree& tree);
 
 //! #T boxes: each tile node's samples in their own principal frame, grown by a tenth of the box's
-//! middle side
-//! (a needle 1000:1:1 in adaptive mode: rectified corners 3.7 radii off its axis without them).
+//! middle side (a 1000:1:1 needle in adaptive mode: rectified corners 4.6 radii off its axis
+//! without them, 1.9 with them; tests/cpp/tiles_test.cpp).
 std::vector<PrincipalBox> tile_principal_boxes(const std::vector<Vec3f>& points, const KdTree& tree);
 
 //! tile_bounds in each tile node's own frame (align="adaptive"): box t bounds R^T p over the
