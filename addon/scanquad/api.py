@@ -270,10 +270,13 @@ def quad_mesh(
     unfold_pleats:      with untangle, last: where quads are left with a bad corner, the folds
                         at them (pleats no disk holds, such as an annulus about a torus's inner
                         ring) are relaxed on the samples in regions grown up to a quarter of the
-                        mesh and the corners repaired again (with repair_corners); that result
-                        is kept if it has fewer bad quads, no more folded ones and its samples
-                        at most 5% farther. report["optimisation"]["unfolded_regions"] counts the
-                        regions of a kept result (0 otherwise). Only positions change.
+                        mesh, untangled again and the corners repaired again (with
+                        repair_corners); that result is kept if it has fewer bad quads and no
+                        more folded ones. Where bad quads remain, a second pass does the same
+                        for the faces standing more than 70 degrees across the surface (pleats
+                        that fold no face). Both together leave the samples at most 5% farther.
+                        report["optimisation"]["unfolded_regions"] counts the regions of the
+                        kept results (0 if none was kept). Only positions change.
     align_depth:        align="adaptive" or "adaptive_regular": kd-tree nodes down to this
                         depth (root 0) may take their own robust principal axes where their
                         shape differs (0-16).

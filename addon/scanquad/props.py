@@ -233,8 +233,8 @@ def option_properties():
         "unfold_pleats": _option_flag(
             "unfold_pleats", "Unfold Pleats",
             "With Untangle Folds, last: where quads are left with a bad corner, relax "
-            "the folds at them on the scan in larger regions and repair the corners "
-            "again, keeping that result if it has fewer bad quads"),
+            "the folds and steep pleats at them on the scan in larger regions and repair "
+            "the corners again, keeping that result if it has fewer bad quads"),
         "subdivision_levels": IntProperty(
             name="Subdivision", default=_default("subdivision_levels"), min=0, max=3,
             update=_mark_custom, description="Catmull-Clark levels at the end (each: 4x faces)"),

@@ -54,6 +54,9 @@ constexpr int64_t kSimplifyTiles = 8;
 // Before a subdivision, operations may leave base corners down to sine -0.3 (about 17 degrees
 // reflex): the refinement, projection and smoothing repair most of them (bench: valence 4 +2.5 points).
 constexpr double kCornerFloor = -0.3;
+// Faces at more than 70 degrees to the samples' normal count as a pleat's for its second pass (the
+// clean torus at 3000 faces, seed 7: the bad quads of a pleat that is not folded stand at 67 and 82 degrees).
+constexpr double kSteepCosine = 0.34;
 
 void check_options(const Options& o) {
     if (o.target_faces < 0) throw InvalidInput("target_faces must be positive (or 0 to use leaf_size)");
@@ -82,13 +85,20 @@ int64_t count_bad_quads(const Mesh& m) {
     return n;
 }
 
+// The samples' mean distance to `mesh` as unfold_pleats judges it (an even subsample of at most 200000).
+double unfold_check_distance(const SampleSurface& surface, const Mesh& mesh) {
+    return surface_distance(even_subsample(surface.samples(), 200000), mesh).mean;
+}
+
 // The last relaxation and the corner repair may leave bad quads at folds the untangling could not
-// open (pleats no disk holds: an annulus about a torus's inner ring). Those folds are relaxed on
-// the samples in larger regions (unfold_on_samples), the corners repaired again (with `repair`),
-// and the result replaces `mesh` if it is better. Clean tori and mugs (seeds 0-4, 2000-4000 faces,
-// quality preset): 8 bad quads in 3 of 30 runs -> 2 in 1.
-void unfold_pleats(Mesh& mesh, const SampleSurface& surface, const OrientedSamples& o, int reference_neighbors,
-                   bool repair, Report& report, Progress& progress) {
+// open (pleats no disk holds: an annulus about a torus's inner ring). Those folds (with
+// `steep_cosine` above 0, also faces standing steeply across the surface) are relaxed on the
+// samples in larger regions (unfold_on_samples), untangled, the corners repaired again (with
+// `repair`), and the result replaces `mesh` if it is better. Clean tori and mugs (seeds 0-4,
+// 2000-4000 faces, quality preset, axis mode): 8 bad quads in 3 of 30 runs -> 2 in 1.
+void unfold_pleats(Mesh& mesh, const SampleSurface& surface, const OrientedSamples& o, const UntangleOptions& uo,
+                   double steep_cosine, double max_mean_distance, bool repair, Report& report, Progress& progress) {
+    const int reference_neighbors = uo.reference_neighbors;
     // The folds to open: those at a bad quad or at a face sharing a vertex with one.
     const VertexFaces around(mesh);
     std::vector<uint8_t> near(mesh.quads.size(), 0);
@@ -97,10 +107,15 @@ void unfold_pleats(Mesh& mesh, const SampleSurface& surface, const OrientedSampl
             for (int32_t v : mesh.quads[f])
                 for (const int32_t* g = around.begin(size_t(v)); g != around.end(size_t(v)); ++g) near[size_t(*g)] = 1;
     Mesh second = mesh;
-    const SampleUnfoldStats u = unfold_on_samples(second, surface, o, near, SampleUnfoldOptions(), &progress);
+    SampleUnfoldOptions so;
+    so.steep_cosine = steep_cosine;
+    const SampleUnfoldStats u = unfold_on_samples(second, surface, o, near, so, &progress);
     if (u.kept == 0) return;
-    // The repair alone (no second relaxation, a global one: the stage took 0.6-1.1 s on the real
-    // scans at 2000 faces with it, 0.2-0.3 s without; the torus and mug the same).
+    // The disks the relaxation leaves folded are untangled again (the clean double torus at 4000
+    // faces, seed 4: 6 folded quads -> 2 without, 0 with; its one bad quad is gone only with it).
+    const UntangleStats t = untangle(second, surface, o, uo, &progress);
+    // Then the repair alone (no second relaxation, a global one: the stage took 0.6-1.1 s on the
+    // real scans at 2000 faces with it, 0.2-0.3 s without; the torus and mug the same).
     CornerRepairStats c;
     if (repair)
         c = repair_corners(second, surface, reference_normals(second, o.points, o.normals, reference_neighbors),
@@ -110,17 +125,16 @@ void unfold_pleats(Mesh& mesh, const SampleSurface& surface, const OrientedSampl
         for (uint8_t f : folded_faces(m, reference_normals(m, o.points, o.normals, reference_neighbors))) n += f;
         return n;
     };
-    // Kept with fewer bad quads, no more folded ones, and the samples at most 5% farther (the clean
-    // torus above: 3.8%; the real scans' tries: 1-32%, from the relaxation's uniform weights across
-    // their detail).
-    const auto farther = [&] {
-        const std::vector<Vec3f> check = even_subsample(surface.samples(), 200000);
-        return surface_distance(check, second).mean > 1.05 * surface_distance(check, mesh).mean;
-    };
+    // Kept with fewer bad quads, no more folded ones, and the samples' mean distance at most
+    // `max_mean_distance` (the caller's: 5% above the mesh's before the first pass; the clean torus
+    // above: 3.8%; the real scans' tries: 1-32%, from the relaxation's uniform weights across their
+    // detail).
+    const auto farther = [&] { return unfold_check_distance(surface, second) > max_mean_distance; };
     if (count_bad_quads(second) < count_bad_quads(mesh) && folded(second) <= folded(mesh) && !farther()) {
         mesh = std::move(second);
         if (repair) report.corners_bad_after = c.bad_after;
-        report.unfolded_regions = u.kept;
+        report.unfolded_regions += u.kept;
+        report.untangled_regions += t.untangled;
     }
 }
 
@@ -327,7 +341,14 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     }
     if (options.untangle && options.unfold_pleats && count_bad_quads(mesh) > 0) {
         clock.begin("unfold");
-        unfold_pleats(mesh, *surface, oriented_once(), uo.reference_neighbors, options.repair_corners, report, progress);
+        // The folds first; where bad quads remain, also the faces standing steeply across the
+        // surface: pleats whose middle band is not folded. Each pass is kept only if it is better,
+        // and both together leave the samples at most 5% farther.
+        const double max_mean = 1.05 * unfold_check_distance(*surface, mesh);
+        for (const double steep : {0.0, kSteepCosine})
+            if (count_bad_quads(mesh) > 0)
+                unfold_pleats(mesh, *surface, oriented_once(), uo, steep, max_mean, options.repair_corners, report,
+                              progress);
         clock.end();
     }
 

@@ -27,7 +27,8 @@ struct Options {
     bool untangle = false;         //!< re-embed folded regions fold-free (untangle.h) before smoothing
     bool repair_corners = false;   //!< last: move the vertices of bad or folded quads until they are well shaped (corners.h)
     //! With untangle, last: where quads are left with a bad corner, the folds at them are relaxed on
-    //! the samples (unfold_on_samples) and the corners repaired again; kept if better (pipeline.cpp).
+    //! the samples (unfold_on_samples), untangled and the corners repaired again; kept if better;
+    //! then the same for steep faces where bad quads remain (pipeline.cpp, unfold_pleats).
     bool unfold_pleats = false;
     double fill_weight_phi = 0.5;  //!< lambda_phi of equation 5
     double fill_weight_theta = 0.5;//!< lambda_theta of equation 5

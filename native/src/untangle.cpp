@@ -358,8 +358,17 @@ bool reembed(Mesh& m, const Region& r, const SampleSurface& surface, const std::
     return ok;
 }
 
+// Whether quad q's normal makes a cosine below `cosine` with its (unit) reference; never for a
+// zero normal or reference. At 0, is_folded.
+bool is_steep(const std::vector<Vec3>& v, const Quad& q, const Vec3& reference, double cosine) {
+    const Vec3 n = quad_normal(v, q);
+    return !n.isZero() && !reference.isZero() && n.dot(reference) < cosine;
+}
+
 // The interior vertices of `region` (sorted faces; vertices all of whose faces are in it) relaxed
-// on the samples with the region's boundary fixed; kept if fewer of its faces are folded.
+// on the samples with the region's boundary fixed; kept if fewer of its faces are folded (steeper
+// than o.steep_cosine).
+
 bool relax_on_samples(Mesh& m, const FaceTopology& t, const SampleSurface& surface, const std::vector<Vec3>& reference,
                       const std::vector<int32_t>& region, const SampleUnfoldOptions& o, std::vector<uint8_t>& in_region) {
     for (int32_t f : region) in_region[size_t(f)] = 1;
@@ -411,9 +420,9 @@ bool relax_on_samples(Mesh& m, const FaceTopology& t, const SampleSurface& surfa
         for (size_t i = 0; i < interior.size(); ++i) m.vertices[size_t(interior[i])] = next[i];
     }
     int64_t folded_then = 0, folded_now = 0;
-    for (int32_t f : region) folded_now += is_folded(m.vertices, m.quads[size_t(f)], reference[size_t(f)]);
+    for (int32_t f : region) folded_now += is_steep(m.vertices, m.quads[size_t(f)], reference[size_t(f)], o.steep_cosine);
     for (size_t i = 0; i < interior.size(); ++i) std::swap(m.vertices[size_t(interior[i])], old[i]);
-    for (int32_t f : region) folded_then += is_folded(m.vertices, m.quads[size_t(f)], reference[size_t(f)]);
+    for (int32_t f : region) folded_then += is_steep(m.vertices, m.quads[size_t(f)], reference[size_t(f)], o.steep_cosine);
     if (folded_now >= folded_then) return false;
     for (size_t i = 0; i < interior.size(); ++i) m.vertices[size_t(interior[i])] = old[i];
     return true;
@@ -553,7 +562,8 @@ SampleUnfoldStats unfold_on_samples(Mesh& mesh, const SampleSurface& surface, co
     if (nf < 6) return stats;
     const std::vector<Vec3> reference =
         reference_normals(mesh, oriented.points, oriented.normals, options.reference_neighbors);
-    const std::vector<uint8_t> folded = folded_faces(mesh, reference);
+    std::vector<uint8_t> folded(nf, 0);
+    for (size_t f = 0; f < nf; ++f) folded[f] = is_steep(mesh.vertices, mesh.quads[f], reference[f], options.steep_cosine);
     if (std::find(folded.begin(), folded.end(), uint8_t(1)) == folded.end()) return stats;
     const FaceTopology t(mesh);
     std::vector<uint8_t> mark(nf, 0);
@@ -567,7 +577,7 @@ SampleUnfoldStats unfold_on_samples(Mesh& mesh, const SampleSurface& surface, co
         for (int rings = 2; rings <= options.max_rings; rings += std::max(1, rings / 2)) {
             std::vector<int32_t> still;
             for (int32_t f : comp)
-                if (is_folded(mesh.vertices, mesh.quads[size_t(f)], reference[size_t(f)])) still.push_back(f);
+                if (is_steep(mesh.vertices, mesh.quads[size_t(f)], reference[size_t(f)], options.steep_cosine)) still.push_back(f);
             if (still.empty()) break;
             const std::vector<int32_t> region = grow(mesh, t, still, rings, mark);
             if (double(region.size()) > max_faces) break;

@@ -94,6 +94,9 @@ struct SampleUnfoldOptions {
     int rounds = 100;             //!< Jacobi rounds of the uniform Laplacian on the samples
     int project_every = 10;       //!< the full projection onto the samples every this many rounds (between: onto the last tangent plane)
     double max_region_share = 0.25;  //!< regions with more of the mesh's faces than this are left alone
+    //! A face is opened when the cosine between its normal and its reference is below this: 0, the
+    //! folded faces (is_folded); above 0, also faces standing steeply across the surface.
+    double steep_cosine = 0.0;
 };
 
 struct SampleUnfoldStats {
@@ -104,9 +107,10 @@ struct SampleUnfoldStats {
 //! A second untangling for the folds `untangle` leaves: regions of any topology (an annulus about
 //! a torus's inner ring, say), far larger than its disks, relaxed on the samples instead of in a
 //! plane. Each connected set of folded faces (against the samples' orientation, as `untangle`
-//! judges them) that touches a face flagged in `target` (#F flags) is grown by 2, 3, 4, 6, 9 rings
-//! from its faces still folded; the region's interior vertices (all of whose faces are in it)
-//! take options.rounds Jacobi rounds of the uniform Laplacian (half-way to the neighbours'
+//! judges them; with options.steep_cosine above 0, also faces whose normal makes a smaller cosine
+//! with that orientation) that touches a face flagged in `target` (#F flags) is grown by 2, 3, 4,
+//! 6, 9 rings from its faces still folded; the region's interior vertices (all of whose faces are
+//! in it) take options.rounds Jacobi rounds of the uniform Laplacian (half-way to the neighbours'
 //! centroid), each put back onto the samples, with the region's boundary fixed. A region's new
 //! positions are kept when fewer of its faces are folded; corners are not judged (the uniform
 //! Laplacian pinches quads where the connectivity is irregular), so the caller repairs the

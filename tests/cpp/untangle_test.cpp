@@ -178,6 +178,37 @@ TEST(UnfoldOnSamples, LeavesFoldsAwayFromTheTargetAlone) {
     EXPECT_EQ(clean.vertices, clean_before.vertices);
 }
 
+TEST(UnfoldOnSamples, OpensFacesStandingSteeplyAcrossTheSurfaceOnlyWhenAsked) {
+    const std::vector<Vec3f> samples = torus_samples();
+    const SampleSurface surface(samples);
+    const OrientedSamples oriented = oriented_samples(surface);
+    // A vertex on the outer equator raised 1.0 along its normal: its four quads stand at more than
+    // 70 degrees to the surface, none folded.
+    Mesh spiked = torus(48, 24, 1.0, 0.35);
+    spiked.vertices[0].x() += 1.0;
+    const std::vector<Vec3> reference = references(spiked, samples);
+    EXPECT_EQ(count(folded_faces(spiked, reference)), 0);
+    int steep = 0;
+    for (size_t f = 0; f < spiked.quads.size(); ++f) steep += quad_normal(spiked.vertices, spiked.quads[f]).dot(reference[f]) < 0.34;
+    EXPECT_EQ(steep, 4);
+    const std::vector<uint8_t> target(spiked.quads.size(), 1);
+
+    Mesh folds_only = spiked;
+    EXPECT_EQ(unfold_on_samples(folds_only, surface, oriented, target).tried, 0);
+    EXPECT_EQ(folds_only.vertices, spiked.vertices);
+
+    Mesh m = spiked;
+    SampleUnfoldOptions o;
+    o.steep_cosine = 0.34;
+    const SampleUnfoldStats stats = unfold_on_samples(m, surface, oriented, target, o);
+    EXPECT_GE(stats.kept, 1);
+    EXPECT_LT(off_torus(m.vertices[0]), 0.005);
+    const std::vector<Vec3> after = references(m, samples);
+    for (size_t f = 0; f < m.quads.size(); ++f) EXPECT_GT(quad_normal(m.vertices, m.quads[f]).dot(after[f]), 0.34);
+    EXPECT_EQ(m.quads, spiked.quads);
+    expect_closed(m, 1);
+}
+
 TEST(UnfoldOnSamples, RejectsNegativeOptionsAndATargetOfTheWrongSize) {
     const std::vector<Vec3f> samples = torus_samples();
     const SampleSurface surface(samples);

@@ -389,6 +389,27 @@ def test_unfold_pleats_on_a_real_scan_keeps_every_guarantee():
         assert np.array_equal(again.vertices, m.vertices)
 
 
+@pytest.mark.parametrize("name, faces, seed, bad", [("torus", 3000, 7, 2), ("double_torus", 4000, 4, 1)])
+def test_unfold_pleats_opens_pleats_with_no_folded_quad_and_untangles_what_it_leaves(name, faces, seed, bad):
+    # Measured with the quality preset before the unfolding's second pass and its untangling: the
+    # torus kept 2 bad quads on a pleat with no folded face (they stood at 67 and 82 degrees to
+    # the surface), which only the pass over steep faces opens; the double torus kept 1 bad quad
+    # and 6 folded, the relaxation on the samples alone left 2 bad and 2 folded, and its result
+    # with the folds untangled again has none of either.
+    pts = topology_clouds.SYNTHETIC[name](seed=seed)[0]
+    m = scanquad.quad_mesh(pts, target_faces=faces, **scanquad.PRESETS["quality"])
+    c = scanquad.check_mesh(m.vertices, m.quads)
+    assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
+    assert c["genus"] == {"torus": 1, "double_torus": 2}[name] and len(m.quads) == faces, c
+    opt = m.report["optimisation"]
+    assert opt["unfolded_regions"] >= 1 and opt["corners_bad_after"] == 0
+    q = api.mesh_quality(pts, m.vertices, m.quads)
+    assert q["bad_corner_share"] == 0 and q["reflex_share"] == 0
+    plain = scanquad.quad_mesh(pts, target_faces=faces, **dict(scanquad.PRESETS["quality"], unfold_pleats=False))
+    assert round(api.mesh_quality(pts, plain.vertices, plain.quads)["bad_corner_share"] * faces) == bad
+    assert np.array_equal(m.quads, plain.quads)  # only positions change
+
+
 def test_unfold_pleats_does_not_run_without_bad_quads():
     m = scanquad.quad_mesh(topology_clouds.sphere(seed=0)[0], target_faces=3000, **scanquad.PRESETS["quality"])
     assert m.report["optimisation"]["corners_bad_after"] == 0
@@ -399,7 +420,7 @@ def test_unfold_pleats_does_not_run_without_bad_quads():
 def test_quality_preset_leaves_no_bad_corner_on_clean_clouds(name):
     # 3000 faces, seed 0. docs/benchmarks.md has 5 seeds of each at 2000, 3000 and 4000 faces: the
     # clouds without handles have none in 45 of 45 runs, the torus and the mug in 28 of 30, the
-    # double torus in 14 of 15 (5 of 15 with the preset in axis mode).
+    # double torus in 15 of 15 (5 of 15 with the preset in axis mode).
     pts = topology_clouds.SYNTHETIC[name](seed=0)[0]
     m = scanquad.quad_mesh(pts, target_faces=3000, **scanquad.PRESETS["quality"])
     assert api.mesh_quality(pts, m.vertices, m.quads)["bad_corner_share"] == 0
