@@ -395,7 +395,8 @@ def test_unfold_pleats_opens_pleats_with_no_folded_quad_and_untangles_what_it_le
     # torus kept 2 bad quads on a pleat with no folded face (they stood at 67 and 82 degrees to
     # the surface), which only the pass over steep faces opens; the double torus kept 1 bad quad
     # and 6 folded, the relaxation on the samples alone left 2 bad and 2 folded, and its result
-    # with the folds untangled again has none of either.
+    # with the folds untangled again has none of either. With the unfolding off (checked below)
+    # they keep the same 2 and 1 bad quads.
     pts = topology_clouds.SYNTHETIC[name](seed=seed)[0]
     m = scanquad.quad_mesh(pts, target_faces=faces, **scanquad.PRESETS["quality"])
     c = scanquad.check_mesh(m.vertices, m.quads)
