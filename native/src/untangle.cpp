@@ -368,7 +368,6 @@ bool is_steep(const std::vector<Vec3>& v, const Quad& q, const Vec3& reference, 
 // The interior vertices of `region` (sorted faces; vertices all of whose faces are in it) relaxed
 // on the samples with the region's boundary fixed; kept if fewer of its faces are folded (steeper
 // than o.steep_cosine).
-
 bool relax_on_samples(Mesh& m, const FaceTopology& t, const SampleSurface& surface, const std::vector<Vec3>& reference,
                       const std::vector<int32_t>& region, const SampleUnfoldOptions& o, std::vector<uint8_t>& in_region) {
     for (int32_t f : region) in_region[size_t(f)] = 1;
@@ -460,7 +459,7 @@ std::vector<Vec3> reference_normals(const Mesh& mesh, const std::vector<Vec3>& p
 }
 
 bool is_folded(const std::vector<Vec3>& v, const Quad& q, const Vec3& reference) {
-    return quad_normal(v, q).dot(reference) < 0.0;  // a zero normal or reference: never
+    return is_steep(v, q, reference, 0.0);  // a zero normal or reference: never
 }
 
 std::vector<uint8_t> folded_faces(const Mesh& mesh, const std::vector<Vec3>& reference) {

@@ -10,6 +10,7 @@ import pytest
 
 from sq_helpers import (  # noqa: F401  (sq_helpers puts addon/ on sys.path)
     BUNNY,
+    CGAL_DATA,
     assert_guarantees,
     cube_surface,
     ellipsoid,
@@ -409,6 +410,27 @@ def test_unfold_pleats_opens_pleats_with_no_folded_quad_and_untangles_what_it_le
     plain = scanquad.quad_mesh(pts, target_faces=faces, **dict(scanquad.PRESETS["quality"], unfold_pleats=False))
     assert round(api.mesh_quality(pts, plain.vertices, plain.quads)["bad_corner_share"] * faces) == bad
     assert np.array_equal(m.quads, plain.quads)  # only positions change
+
+
+@pytest.mark.skipif(not os.path.exists(CGAL_DATA), reason="libcgal-demo is not installed")
+def test_unfold_pleats_both_passes_on_a_real_scan_keep_every_guarantee():
+    # CGAL's armadillo, detail preset, 2000 faces: both passes are kept there (measured: the
+    # folds' pass, then the steep faces'; 9 bad and 74 folded quads without the unfolding, 5 and
+    # 56 with it, mean distance +4.5%).
+    import bench_quality
+    pts = bench_quality.load_clouds(["armadillo"], None)["armadillo"]
+    plain = scanquad.quad_mesh(pts, target_faces=2000, **dict(scanquad.PRESETS["detail"], unfold_pleats=False))
+    m = scanquad.quad_mesh(pts, target_faces=2000, **scanquad.PRESETS["detail"])
+    assert_guarantees(m)
+    assert len(m.quads) == 2000 and np.array_equal(m.quads, plain.quads)  # only positions change
+    assert m.report["optimisation"]["unfolded_regions"] >= 2
+    before = api.mesh_quality(pts, plain.vertices, plain.quads, folds=True)
+    after = api.mesh_quality(pts, m.vertices, m.quads, folds=True)
+    assert after["bad_corner_share"] < before["bad_corner_share"]
+    assert after["folded_share"] <= before["folded_share"]
+    assert after["mean_distance"] <= 1.05 * before["mean_distance"]  # both passes together
+    again = scanquad.quad_mesh(pts, target_faces=2000, threads=1, **scanquad.PRESETS["detail"])
+    assert np.array_equal(again.vertices, m.vertices)  # deterministic, whatever the thread count
 
 
 def test_unfold_pleats_does_not_run_without_bad_quads():
