@@ -71,6 +71,7 @@ add_library(scanquad_core STATIC
   native/src/singularity.cpp
   native/src/untangle.cpp
   native/src/corners.cpp
+  native/src/reconnect.cpp
   native/src/subdivision.cpp
   native/src/point_io.cpp)
 target_include_directories(scanquad_core PUBLIC native/src)

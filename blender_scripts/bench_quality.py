@@ -216,6 +216,7 @@ def configurations(align=None):
         ("smooth_iterations=10", dict(raw, smooth_iterations=10)),
         ("untangle", dict(raw, untangle=True)),
         ("untangle, unfold_pleats", dict(raw, untangle=True, unfold_pleats=True)),
+        ("reconnect_bad_quads", dict(raw, reconnect_bad_quads=True)),
         ("repair_corners", dict(raw, repair_corners=True)),
         ("subdivision_levels=1, no projection", dict(raw, subdivision_levels=1, project_subdivision=False)),
         ("subdivision_levels=1", dict(raw, subdivision_levels=1)),

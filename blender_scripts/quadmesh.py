@@ -87,6 +87,10 @@ def build_parser(presets=("raw", "quality"), align_modes=("axis", "adaptive", "a
                         help="with --untangle, last: where quads are left with a bad corner, relax the "
                              "folds at them on the scan in larger regions and repair the corners "
                              "again, keeping that result if it has fewer bad quads")
+    parser.add_argument("--reconnect-bad-quads", action=argparse.BooleanOptionalAction, default=None,
+                        help="last: where quads keep a bad corner, rotate their edges and repair the "
+                             "corners around, keeping a rotation if fewer quads are bad and no more "
+                             "folded; the face count and every guarantee are kept")
     parser.add_argument("--subdiv", type=int, metavar="N",
                         help="Catmull-Clark subdivision levels (0-3)")
     parser.add_argument("--project-subdivision", action=argparse.BooleanOptionalAction,
@@ -118,6 +122,7 @@ FLAG_OPTIONS = {
     "smooth": "smooth_iterations", "reduce_singularities": "reduce_singularities",
     "subdiv": "subdivision_levels", "project_subdivision": "project_subdivision", "untangle": "untangle",
     "repair_corners": "repair_corners", "unfold_pleats": "unfold_pleats",
+    "reconnect_bad_quads": "reconnect_bad_quads",
     "fill_size_weight": "fill_size_weight", "fill_data_weight": "fill_data_weight",
     "interconnect_lambda": "interconnect_lambda", "threads": "threads",
 }

@@ -29,6 +29,7 @@ PRESETS = {
         "untangle": False,
         "repair_corners": False,
         "unfold_pleats": False,
+        "reconnect_bad_quads": False,
     },
     # What we recommend to artists (docs/benchmarks.md, "Mesh optimisation"): a quarter of the faces
     # optimised, then one Catmull-Clark level projected onto the scan and relaxed again, so three
@@ -49,6 +50,7 @@ PRESETS = {
         "untangle": True,
         "repair_corners": True,
         "unfold_pleats": True,
+        "reconnect_bad_quads": True,
     },
     # The same optimisation at the full face count, without subdivision: closest to the scan.
     "detail": {
@@ -62,6 +64,7 @@ PRESETS = {
         "untangle": True,
         "repair_corners": True,
         "unfold_pleats": True,
+        "reconnect_bad_quads": True,
     },
 }
 
@@ -215,6 +218,7 @@ def quad_mesh(
     untangle=False,
     repair_corners=False,
     unfold_pleats=False,
+    reconnect_bad_quads=False,
     align_depth=8,
     threads=0,
 ) -> QuadMesh:
@@ -277,6 +281,15 @@ def quad_mesh(
                         that fold no face). Both together leave the samples at most 5% farther.
                         report["optimisation"]["unfolded_regions"] counts the regions of the
                         kept results (0 if none was kept). Only positions change.
+    reconnect_bad_quads: last: where quads keep a bad corner (the connectivity forces it: a
+                        sliver next to a quad folded right over, a quad twisted about a thin
+                        tube), each of their edges is rotated in turn (the two quads on it become
+                        the two others of their hexagon, as in the singularity reduction) and the
+                        corners around repaired; the best rotation is kept if the mesh then has
+                        fewer bad quads, no more folded ones and the samples no more than 5%
+                        farther. The face count, genus and every guarantee are kept; a kept
+                        rotation adds irregular vertices. report["optimisation"]
+                        ["reconnected_edges"] counts the rotations kept.
     align_depth:        align="adaptive" or "adaptive_regular": kd-tree nodes down to this
                         depth (root 0) may take their own robust principal axes where their
                         shape differs (0-16).
@@ -324,7 +337,7 @@ def quad_mesh(
         raise ValueError("threads must be 0 (all cores) to 64; got %d" % threads)
     for name, flag in (("reduce_singularities", reduce_singularities), ("project_subdivision", project_subdivision),
                        ("untangle", untangle), ("repair_corners", repair_corners),
-                       ("unfold_pleats", unfold_pleats)):
+                       ("unfold_pleats", unfold_pleats), ("reconnect_bad_quads", reconnect_bad_quads)):
         if not isinstance(flag, (bool, np.bool_)):
             raise ValueError("%s must be True or False; got %r" % (name, flag))
 
@@ -347,6 +360,7 @@ def quad_mesh(
         "untangle": bool(untangle),
         "repair_corners": bool(repair_corners),
         "unfold_pleats": bool(unfold_pleats),
+        "reconnect_bad_quads": bool(reconnect_bad_quads),
         "align_depth": align_depth,
         "threads": threads,
     }

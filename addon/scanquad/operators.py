@@ -504,12 +504,13 @@ def draw_options(layout, holder):
 
 
 def draw_advanced_options(layout, holder):
-    """Pleat unfolding, fill-up weights, interconnection, alignment depth, threads."""
+    """Pleat unfolding, bad-quad reconnection, fill-up weights, interconnection, alignment depth, threads."""
     layout.use_property_split = True
     layout.use_property_decorate = False
     row = layout.row()
     row.active = holder.untangle  # a second untangling: only with the first
     row.prop(holder, "unfold_pleats")
+    layout.prop(holder, "reconnect_bad_quads")
     row = layout.row()
     row.active = holder.align != "axis"  # only the adaptive alignments read it
     row.prop(holder, "align_depth")

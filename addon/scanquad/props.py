@@ -41,7 +41,7 @@ _SHAPED = {
 DIRECT = (
     "leaf_size", "align", "rectify_iterations", "smooth_iterations", "subdivision_levels",
     "topology", "reduce_singularities", "project_subdivision", "untangle", "repair_corners", "unfold_pleats",
-    "fill_size_weight", "interconnect_lambda", "align_depth", "threads",
+    "reconnect_bad_quads", "fill_size_weight", "interconnect_lambda", "align_depth", "threads",
 )
 #: every API option the add-on exposes
 API_OPTIONS = tuple(_SHAPED) + DIRECT
@@ -50,8 +50,8 @@ API_OPTIONS = tuple(_SHAPED) + DIRECT
 OPTION_NAMES = (
     "preset", "resolution", "target_faces", "leaf_size", "topology", "align",
     "rectify_iterations", "smooth_iterations", "subdivision_levels", "project_subdivision",
-    "reduce_singularities", "untangle", "repair_corners", "unfold_pleats", "align_depth", "fill_weight_phi",
-    "fill_size_weight", "use_fill_data_weight", "fill_data_weight", "interconnect_lambda", "threads",
+    "reduce_singularities", "untangle", "repair_corners", "unfold_pleats", "reconnect_bad_quads", "align_depth",
+    "fill_weight_phi", "fill_size_weight", "use_fill_data_weight", "fill_data_weight", "interconnect_lambda", "threads",
     "faces_mode", "sample_count",
 )
 #: drawn in the main part of the panels; the rest of OPTION_NAMES sits under "Advanced"
@@ -61,7 +61,7 @@ MAIN_OPTIONS = (
     "project_subdivision", "faces_mode", "sample_count",
 )
 ADVANCED_OPTIONS = (
-    "unfold_pleats", "align_depth", "fill_weight_phi", "fill_size_weight", "use_fill_data_weight",
+    "unfold_pleats", "reconnect_bad_quads", "align_depth", "fill_weight_phi", "fill_size_weight", "use_fill_data_weight",
     "fill_data_weight", "interconnect_lambda", "threads",
 )
 _applying_preset = False
@@ -235,6 +235,11 @@ def option_properties():
             "With Untangle Folds, last: where quads are left with a bad corner, relax "
             "the folds and steep pleats at them on the scan in larger regions and repair "
             "the corners again, keeping that result if it has fewer bad quads"),
+        "reconnect_bad_quads": _option_flag(
+            "reconnect_bad_quads", "Reconnect Bad Quads",
+            "Last: where quads keep a bad corner, rotate their edges and repair the "
+            "corners around, keeping a rotation if fewer quads are bad and no more are "
+            "folded; the face count and the topology are kept"),
         "subdivision_levels": IntProperty(
             name="Subdivision", default=_default("subdivision_levels"), min=0, max=3,
             update=_mark_custom, description="Catmull-Clark levels at the end (each: 4x faces)"),

@@ -122,6 +122,8 @@ def result_lines(entry):
                       % (opt["untangled_regions"], opt.get("folded_faces", 0)), "NONE"))
     if opt.get("unfolded_regions"):
         lines.append(("Pleats unfolded: %d regions" % opt["unfolded_regions"], "NONE"))
+    if opt.get("reconnected_edges"):
+        lines.append(("Bad quads reconnected: %d edge rotations" % opt["reconnected_edges"], "NONE"))
     if opt.get("corners_bad_before"):
         lines.append(("Poor corners mended: %d of %d quads"
                       % (opt["corners_bad_before"] - opt.get("corners_bad_after", 0),

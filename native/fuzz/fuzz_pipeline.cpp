@@ -95,6 +95,7 @@ Options fuzz_options(Bytes& in) {
     o.repair_corners = w & 8;
     o.unfold_pleats = w & 16;
     o.regular_reduction = w & 32;
+    o.reconnect_bad_quads = w & 64;
     if (w % 4 == 1) {
         o.fill_weight_phi = in.unit();
         o.fill_weight_theta = 1.0 - o.fill_weight_phi;
@@ -267,7 +268,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         std::fprintf(stderr,
                      "recipe: points=%lld float32=%d row_stride=%lld col_stride=%lld twice=%d cancel=%lld\n"
                      "  target_faces=%lld leaf_size=%lld adaptive=%d regular=%d align_depth=%d threads=%d rectify=%d smooth=%d "
-                     "subdiv=%d reduce=%d project=%d auto=%d bridges=%d untangle=%d repair=%d unfold=%d phi=%g theta=%g "
+                     "subdiv=%d reduce=%d project=%d auto=%d bridges=%d untangle=%d repair=%d unfold=%d reconnect=%d phi=%g theta=%g "
                      "size=%g data=%g lambda=%g\n",
                      (long long)view.count, int(float32), (long long)view.row_stride, (long long)view.col_stride,
                      int(twice), cancel ? (long long)cancel_call : -1LL, (long long)options.target_faces,
@@ -275,7 +276,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                      options.rectify_iterations, options.smooth_iterations, options.subdivision_levels,
                      int(options.reduce_singularities), int(options.project_subdivision), int(options.topology_auto),
                      int(options.fill_bridges), int(options.untangle), int(options.repair_corners),
-                     int(options.unfold_pleats),
+                     int(options.unfold_pleats), int(options.reconnect_bad_quads),
                      options.fill_weight_phi, options.fill_weight_theta,
                      options.fill_weight_size, options.fill_weight_data, options.interconnect_lambda);
 

@@ -61,6 +61,7 @@ Options options_of(const py::dict& d) {
     get("untangle", o.untangle);
     get("repair_corners", o.repair_corners);
     get("unfold_pleats", o.unfold_pleats);
+    get("reconnect_bad_quads", o.reconnect_bad_quads);
     get("fill_weight_data", o.fill_weight_data);
     if (d.contains("topology")) {
         const auto topology = d["topology"].cast<std::string>();
@@ -104,6 +105,7 @@ py::dict report_of(const Report& r) {
     optimisation["untangled_regions"] = r.untangled_regions;
     optimisation["folded_faces"] = r.folded_faces;
     optimisation["unfolded_regions"] = r.unfolded_regions;
+    optimisation["reconnected_edges"] = r.reconnected_edges;
     optimisation["corners_bad_before"] = r.corners_bad_before;
     optimisation["corners_bad_after"] = r.corners_bad_after;
     optimisation["smoothing_reverted"] = r.smoothing_reverted;

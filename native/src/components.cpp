@@ -302,6 +302,7 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
         report.untangled_regions += r.untangled_regions;
         report.folded_faces += r.folded_faces;
         report.unfolded_regions += r.unfolded_regions;
+        report.reconnected_edges += r.reconnected_edges;
         report.corners_bad_before += r.corners_bad_before;
         report.corners_bad_after += r.corners_bad_after;
         report.smoothing_reverted += r.smoothing_reverted;

@@ -201,15 +201,18 @@ CornerRepairStats repair_corners(Mesh& mesh, const SampleSurface& surface, const
     if (o.directions < 3) throw InvalidInput("repair_corners: directions must be at least 3");
     if (!(o.first_step > 0.0) || !(o.max_move > 0.0)) throw InvalidInput("repair_corners: steps must be positive");
     if (!(o.distance_tolerance >= 1.0)) throw InvalidInput("repair_corners: distance_tolerance must be 1 or more");
+    if (o.only && o.only->size() != mesh.quads.size()) throw InvalidInput("repair_corners: one flag per face in only");
     CornerRepairStats stats;
     const size_t nf = mesh.quads.size(), nv = mesh.vertices.size();
-    const auto bad_faces = [&] {
+    // The bad quads (with options.only, those flagged there unless `everywhere`).
+    const auto bad_faces = [&](bool everywhere) {
         std::vector<uint8_t> bad(nf, 0);
-        for (size_t f = 0; f < nf; ++f) bad[f] = is_bad(min_corner_sine(mesh.vertices, mesh.quads[f]));
+        for (size_t f = 0; f < nf; ++f)
+            bad[f] = (everywhere || !o.only || (*o.only)[f]) && is_bad(min_corner_sine(mesh.vertices, mesh.quads[f]));
         return bad;
     };
-    std::vector<uint8_t> bad = bad_faces();
-    for (uint8_t b : bad) stats.bad_before += b;
+    for (uint8_t b : bad_faces(true)) stats.bad_before += b;
+    std::vector<uint8_t> bad = bad_faces(false);
     const VertexFaces vf(mesh);
     const Mesh original = mesh;
     std::unordered_map<size_t, Anchor> anchors;
@@ -238,10 +241,10 @@ CornerRepairStats repair_corners(Mesh& mesh, const SampleSurface& surface, const
             if (progress && v % 4096 == 0) progress->update((pass + double(v) / double(nv)) / o.passes);
         }
         stats.moves += moved;
-        bad = bad_faces();
+        bad = bad_faces(false);
         if (moved == 0 && rings == 2) break;
     }
-    for (uint8_t b : bad) stats.bad_after += b;
+    for (uint8_t b : o.only ? bad_faces(true) : bad) stats.bad_after += b;
     return stats;
 }
 

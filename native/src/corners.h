@@ -22,6 +22,9 @@ struct CornerRepairOptions {
     //! nearest) to the quads near it (sharing a vertex with a quad around it) at most this many
     //! times what it was before the stage.
     double distance_tolerance = 1.05;
+    //! When given (#F flags), only the bad quads flagged here seed the passes (and the rings grown
+    //! from them): a repair local to one edit of the mesh. Must outlive the call.
+    const std::vector<uint8_t>* only = nullptr;
 };
 
 struct CornerRepairStats {

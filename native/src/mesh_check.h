@@ -29,6 +29,14 @@ inline MeshCheck check_mesh(const Mesh& m) {
     return check_mesh(m.vertices.data(), int64_t(m.vertices.size()), m.quads.data(), int64_t(m.quads.size()));
 }
 
+//! Whether `after` is still a closed, manifold, oriented quad mesh with every vertex used, no
+//! degenerate face, and the components and genus of `before`: what a topology edit must keep.
+inline bool same_topology(const MeshCheck& before, const MeshCheck& after) {
+    return after.quads_only && after.all_vertices_used && after.finite && after.watertight && after.manifold &&
+           after.oriented && after.degenerate_faces == 0 && before.components == after.components &&
+           before.genus == after.genus;
+}
+
 //! Signed volume enclosed by the quads (each split along its 0-2 diagonal).
 double signed_volume(const Mesh& mesh);
 

@@ -1,5 +1,7 @@
 #include "pipeline.h"
 
+#include "reconnect.h"
+
 #include "components.h"
 #include "corners.h"
 #include "exceptions.h"
@@ -10,6 +12,7 @@
 #include "leaf_fit.h"
 #include "mesh_check.h"
 #include "orientation.h"
+#include "reconnect.h"
 #include "singularity.h"
 #include "smoothing.h"
 #include "subdivision.h"
@@ -254,8 +257,8 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     // Mesh optimisation (paper 5.2 and beyond), in the local frame of the samples.
     std::unique_ptr<SampleSurface> surface;
     std::vector<Box3> bounds;
-    if (options.reduce_singularities || options.untangle || options.repair_corners || options.smooth_iterations > 0 ||
-        (options.subdivision_levels > 0 && options.project_subdivision)) {
+    if (options.reduce_singularities || options.untangle || options.repair_corners || options.reconnect_bad_quads ||
+        options.smooth_iterations > 0 || (options.subdivision_levels > 0 && options.project_subdivision)) {
         clock.begin("sample_index");
         surface = std::make_unique<SampleSurface>(local.points);
         bounds = sample_bounds(local.points, tree, mesh);
@@ -349,6 +352,19 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
             if (count_bad_quads(mesh) > 0)
                 unfold_pleats(mesh, *surface, oriented_once(), uo, steep, max_mean, options.repair_corners, report,
                               progress);
+        clock.end();
+    }
+    // Last, what moving vertices left: bad quads whose connectivity forces them (reconnect.h). Clean
+    // tori and mugs (10 seeds, 2000-4000 faces, quality preset): 5 bad quads in 5 of 90 runs -> none.
+    if (options.reconnect_bad_quads && count_bad_quads(mesh) > 0) {
+        clock.begin("reconnect");
+        ReconnectOptions ro;
+        ro.reference_neighbors = uo.reference_neighbors;
+        const ReconnectStats r = reconnect_bad_quads(mesh, *surface, oriented_once(), ro, &progress);
+        report.reconnected_edges = r.kept;
+        if (r.reverted)
+            report.warnings.push_back("the reconnection of bad quads was undone: it left the samples more than 5% farther");
+        if (options.repair_corners) report.corners_bad_after = r.bad_after;
         clock.end();
     }
 

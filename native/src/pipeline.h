@@ -30,6 +30,9 @@ struct Options {
     //! the samples (unfold_on_samples), untangled and the corners repaired again; kept if better;
     //! then the same for steep faces where bad quads remain (pipeline.cpp, unfold_pleats).
     bool unfold_pleats = false;
+    //! Last: where quads keep a bad corner, their edges are rotated and the corners around them
+    //! repaired; a rotation is kept when fewer quads are bad and no more folded (reconnect.h).
+    bool reconnect_bad_quads = false;
     double fill_weight_phi = 0.5;  //!< lambda_phi of equation 5
     double fill_weight_theta = 0.5;//!< lambda_theta of equation 5
     double fill_weight_size = 0.0; //!< size term beyond the paper (FillUpOptions::weight_size)
@@ -62,6 +65,7 @@ struct Report {
     int64_t untangled_regions = 0;      //!< re-embeddings of folded regions kept, each with fewer folds (untangle.h)
     int64_t folded_faces = 0;           //!< faces found folded before the untangling
     int64_t unfolded_regions = 0;       //!< folds re-embedded on the samples for a second finishing that was kept (unfold_on_samples)
+    int64_t reconnected_edges = 0;      //!< edge rotations kept by reconnect_bad_quads
     int64_t corners_bad_before = 0;     //!< quads with a bad corner or folded before the corner repair
     int64_t corners_bad_after = 0;      //!< and after it
     int64_t smoothing_reverted = 0;     //!< smoothing moves undone to keep faces from folding

@@ -673,11 +673,6 @@ private:
     int64_t last_delta_ = 0;
 };
 
-bool same_topology(const MeshCheck& a, const MeshCheck& b) {
-    return b.quads_only && b.all_vertices_used && b.finite && b.watertight && b.manifold && b.oriented &&
-           b.degenerate_faces == 0 && a.components == b.components && a.genus == b.genus;
-}
-
 }  // namespace
 
 int64_t valence_deviation(const Mesh& mesh) {

@@ -203,7 +203,7 @@ def test_untangle_and_corner_repair_move_vertices_only_on_a_real_scan(scene):
     points = pointio.read_points(path)
     base = dict(preset="custom", resolution="FACES", target_faces=2000, topology="sphere", align="axis",
                 rectify_iterations=0, smooth_iterations=0, subdivision_levels=0,
-                reduce_singularities=True)
+                reduce_singularities=True, reconnect_bad_quads=False)
     runs = {}
     for untangle, repair in ((False, False), (True, False), (True, True)):
         v, q, report, _ = _mesh("Bunny", points, **base, untangle=untangle, repair_corners=repair)
@@ -224,12 +224,28 @@ def test_unfold_pleats_moves_vertices_only_on_a_real_scan(scene):
     points = pointio.read_points(path)
     base = dict(preset="custom", resolution="FACES", target_faces=2000, topology="sphere", align="axis",
                 rectify_iterations=0, smooth_iterations=0, subdivision_levels=0,
-                reduce_singularities=False, untangle=True, repair_corners=False)
+                reduce_singularities=False, untangle=True, repair_corners=False, reconnect_bad_quads=False)
     v0, q0, r0, _ = _mesh("Bunny", points, **base, unfold_pleats=False)
     v1, q1, r1, _ = _mesh("Bunny", points, **base, unfold_pleats=True)
     np.testing.assert_array_equal(q0, q1)  # only positions change
     assert r0["optimisation"]["unfolded_regions"] == 0 and r1["optimisation"]["unfolded_regions"] >= 1
     assert "unfold" in r1["seconds"] and "unfold" not in r0["seconds"]
+    assert api.mesh_quality(points, v1, q1)["bad_corner_share"] < api.mesh_quality(points, v0, q0)["bad_corner_share"]
+
+
+def test_reconnect_bad_quads_mends_bad_quads_on_a_real_scan(scene):
+    # The bundled bunny with the detail preset's options (measured with the API: 9 bad quads
+    # without the reconnection, 2 with it).
+    path = os.path.join(os.path.dirname(__file__), "..", "data", "bunny.ply")
+    points = pointio.read_points(path)
+    base = dict(preset="custom", resolution="FACES", target_faces=2000, topology="sphere", align="axis",
+                rectify_iterations=3, smooth_iterations=10, subdivision_levels=0, fill_size_weight=0.5,
+                reduce_singularities=True, untangle=True, repair_corners=True, unfold_pleats=True)
+    v0, q0, r0, c0 = _mesh("Bunny", points, **base, reconnect_bad_quads=False)
+    v1, q1, r1, c1 = _mesh("Bunny", points, **base, reconnect_bad_quads=True)
+    assert len(q0) == len(q1) == 2000 and c1["genus"] == 0
+    assert r0["optimisation"]["reconnected_edges"] == 0 and r1["optimisation"]["reconnected_edges"] >= 1
+    assert "reconnect" in r1["seconds"] and "reconnect" not in r0["seconds"]
     assert api.mesh_quality(points, v1, q1)["bad_corner_share"] < api.mesh_quality(points, v0, q0)["bad_corner_share"]
 
 

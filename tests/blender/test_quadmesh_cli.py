@@ -177,10 +177,10 @@ def test_flags_map_to_api_options():
     options = parse("--preset", "quality", "--no-reduce-singularities")
     assert options == dict(scanquad.PRESETS["quality"], reduce_singularities=False)
     # The finishing stages' flags, both ways.
-    assert parse("--untangle", "--repair-corners", "--unfold-pleats") == dict(
-        untangle=True, repair_corners=True, unfold_pleats=True)
-    assert parse("--preset", "quality", "--no-unfold-pleats", "--no-repair-corners") == dict(
-        scanquad.PRESETS["quality"], unfold_pleats=False, repair_corners=False)
+    assert parse("--untangle", "--repair-corners", "--unfold-pleats", "--reconnect-bad-quads") == dict(
+        untangle=True, repair_corners=True, unfold_pleats=True, reconnect_bad_quads=True)
+    assert parse("--preset", "quality", "--no-unfold-pleats", "--no-repair-corners", "--no-reconnect-bad-quads") == dict(
+        scanquad.PRESETS["quality"], unfold_pleats=False, repair_corners=False, reconnect_bad_quads=False)
     assert parse("--preset", "raw") == scanquad.PRESETS["raw"]
     assert parse("--align", "adaptive_regular") == dict(align="adaptive_regular")
     assert script.build_parser(scanquad.PRESETS, scanquad.api.ALIGN_MODES).parse_args(

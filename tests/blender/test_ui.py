@@ -164,15 +164,17 @@ def test_result_lines_tell_what_the_optimisation_mended():
                         "optimisation": {"untangled_regions": 3, "folded_faces": 12,
                                          "corners_bad_before": 10, "corners_bad_after": 2,
                                          "singularity_rotations": 5, "singularity_collapses": 7,
-                                         "singularity_unfolded": 4, "unfolded_regions": 2}}}
+                                         "singularity_unfolded": 4, "unfolded_regions": 2,
+                                         "reconnected_edges": 3}}}
     text = [t for t, _ in ui.result_lines(entry)]
     assert "Folds untangled: 3 regions (12 folded quads found)" in text, text
     assert "Singularities: 5 rotations, 7 collapses, 0 doublets, 4 folded quads removed" in text, text
     assert "Poor corners mended: 8 of 10 quads" in text, text
     assert "Pleats unfolded: 2 regions" in text, text
+    assert "Bad quads reconnected: 3 edge rotations" in text, text
     entry["report"]["optimisation"] = {}
     text = [t for t, _ in ui.result_lines(entry)]
-    assert not [t for t in text if t.startswith(("Folds", "Poor corners", "Pleats"))], text
+    assert not [t for t in text if t.startswith(("Folds", "Poor corners", "Pleats", "Bad quads"))], text
 
 
 def test_panel_shows_progress_while_running(scene):

@@ -69,6 +69,9 @@ OPTIONS = {
     "unfold pleats": dict(reduce_singularities=True, untangle=True, smooth_iterations=3, unfold_pleats=True),
     "unfold pleats subdiv1": dict(reduce_singularities=True, untangle=True, subdivision_levels=1, repair_corners=True,
                                   unfold_pleats=True),
+    "reconnect": dict(reconnect_bad_quads=True),
+    "reconnect subdiv1": dict(reduce_singularities=True, subdivision_levels=1, repair_corners=True,
+                              reconnect_bad_quads=True),
 }
 
 
@@ -185,12 +188,12 @@ def test_large_cloud_with_the_quality_preset():
 
 def test_untangle_leaves_fewer_bad_corners_on_a_torus_with_the_quality_preset():
     # Measured at 3000 faces: 13 quads with a bad corner without it, 7 with it; mean distance lower.
-    # (Without the corner repair, which would mend most of the rest.)
+    # (Without the corner repair and the reconnection, which would mend most of the rest.)
     pts, genus, _ = topology_clouds.torus()
     runs = {}
     for flag in (False, True):
         m = scanquad.quad_mesh(pts, target_faces=3000,
-                               **dict(QUALITY_AXIS, untangle=flag, repair_corners=False))
+                               **dict(QUALITY_AXIS, untangle=flag, repair_corners=False, reconnect_bad_quads=False))
         c = scanquad.check_mesh(m.vertices, m.quads)
         assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
         assert c["genus"] == genus and c["components"] == 1 and len(m.quads) == 3000, c
@@ -323,8 +326,9 @@ def test_corner_repair_mends_most_bad_quads_of_the_quality_preset(name, seed, fa
     pts, genus = (_bunny(), 0) if name == "bunny" else topology_clouds.SYNTHETIC[name](seed=seed)[:2]
     runs = {}
     for flag in (False, True):
-        # The repair alone: the pleat unfolding repairs again where it leaves bad quads (tested below).
-        options = dict(QUALITY_AXIS, repair_corners=flag, unfold_pleats=False)
+        # The repair alone: the pleat unfolding and the reconnection repair again where it leaves
+        # bad quads (tested below).
+        options = dict(QUALITY_AXIS, repair_corners=flag, unfold_pleats=False, reconnect_bad_quads=False)
         m = scanquad.quad_mesh(pts, target_faces=faces, **options)
         c = scanquad.check_mesh(m.vertices, m.quads)
         assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
@@ -347,11 +351,13 @@ def test_corner_repair_mends_most_bad_quads_of_the_quality_preset(name, seed, fa
     ("mug", 3, 2000, 1),
 ])
 def test_unfold_pleats_opens_the_folds_the_untangling_leaves(name, seed, faces, bad):
-    # Measured without unfold_pleats: `bad` quads with a bad corner, all at a fold; none with it.
+    # Measured without unfold_pleats: `bad` quads with a bad corner, all at a fold; none with it
+    # (the reconnection, which changes the quads, off in both).
     pts = topology_clouds.SYNTHETIC[name](seed=seed)[0]
+    options = dict(QUALITY_AXIS, reconnect_bad_quads=False)
     runs = {}
     for flag in (False, True):
-        m = scanquad.quad_mesh(pts, target_faces=faces, **dict(QUALITY_AXIS, unfold_pleats=flag))
+        m = scanquad.quad_mesh(pts, target_faces=faces, **dict(options, unfold_pleats=flag))
         c = scanquad.check_mesh(m.vertices, m.quads)
         assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
         assert c["genus"] == 1 and c["components"] == 1 and len(m.quads) == faces, c
@@ -366,7 +372,7 @@ def test_unfold_pleats_opens_the_folds_the_untangling_leaves(name, seed, faces, 
     # The relaxed folds stay on the scan (measured: mean distance +3.8% on the torus, +0.2% on the mug).
     assert after["mean_distance"] <= 1.05 * before["mean_distance"]
     # Deterministic, whatever the thread count.
-    again = scanquad.quad_mesh(pts, target_faces=faces, threads=1, **QUALITY_AXIS)
+    again = scanquad.quad_mesh(pts, target_faces=faces, threads=1, **options)
     assert np.array_equal(unfolded.vertices, again.vertices)
 
 
@@ -397,9 +403,10 @@ def test_unfold_pleats_opens_pleats_with_no_folded_quad_and_untangles_what_it_le
     # the surface), which only the pass over steep faces opens; the double torus kept 1 bad quad
     # and 6 folded, the relaxation on the samples alone left 2 bad and 2 folded, and its result
     # with the folds untangled again has none of either. With the unfolding off (checked below)
-    # they keep the same 2 and 1 bad quads.
+    # they keep the same 2 and 1 bad quads. The reconnection, which would mend them too, is off.
     pts = topology_clouds.SYNTHETIC[name](seed=seed)[0]
-    m = scanquad.quad_mesh(pts, target_faces=faces, **scanquad.PRESETS["quality"])
+    quality = dict(scanquad.PRESETS["quality"], reconnect_bad_quads=False)
+    m = scanquad.quad_mesh(pts, target_faces=faces, **quality)
     c = scanquad.check_mesh(m.vertices, m.quads)
     assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
     assert c["genus"] == {"torus": 1, "double_torus": 2}[name] and len(m.quads) == faces, c
@@ -407,7 +414,7 @@ def test_unfold_pleats_opens_pleats_with_no_folded_quad_and_untangles_what_it_le
     assert opt["unfolded_regions"] >= 1 and opt["corners_bad_after"] == 0
     q = api.mesh_quality(pts, m.vertices, m.quads)
     assert q["bad_corner_share"] == 0 and q["reflex_share"] == 0
-    plain = scanquad.quad_mesh(pts, target_faces=faces, **dict(scanquad.PRESETS["quality"], unfold_pleats=False))
+    plain = scanquad.quad_mesh(pts, target_faces=faces, **dict(quality, unfold_pleats=False))
     assert round(api.mesh_quality(pts, plain.vertices, plain.quads)["bad_corner_share"] * faces) == bad
     assert np.array_equal(m.quads, plain.quads)  # only positions change
 
@@ -416,11 +423,12 @@ def test_unfold_pleats_opens_pleats_with_no_folded_quad_and_untangles_what_it_le
 def test_unfold_pleats_both_passes_on_a_real_scan_keep_every_guarantee():
     # CGAL's armadillo, detail preset, 2000 faces: both passes are kept there (measured: the
     # folds' pass, then the steep faces'; 9 bad and 74 folded quads without the unfolding, 5 and
-    # 56 with it, mean distance +4.5%).
+    # 56 with it, mean distance +4.5%). The reconnection, which changes the quads, is off.
     import bench_quality
     pts = bench_quality.load_clouds(["armadillo"], None)["armadillo"]
-    plain = scanquad.quad_mesh(pts, target_faces=2000, **dict(scanquad.PRESETS["detail"], unfold_pleats=False))
-    m = scanquad.quad_mesh(pts, target_faces=2000, **scanquad.PRESETS["detail"])
+    detail = dict(scanquad.PRESETS["detail"], reconnect_bad_quads=False)
+    plain = scanquad.quad_mesh(pts, target_faces=2000, **dict(detail, unfold_pleats=False))
+    m = scanquad.quad_mesh(pts, target_faces=2000, **detail)
     assert_guarantees(m)
     assert len(m.quads) == 2000 and np.array_equal(m.quads, plain.quads)  # only positions change
     assert m.report["optimisation"]["unfolded_regions"] >= 2
@@ -429,8 +437,61 @@ def test_unfold_pleats_both_passes_on_a_real_scan_keep_every_guarantee():
     assert after["bad_corner_share"] < before["bad_corner_share"]
     assert after["folded_share"] <= before["folded_share"]
     assert after["mean_distance"] <= 1.05 * before["mean_distance"]  # both passes together
-    again = scanquad.quad_mesh(pts, target_faces=2000, threads=1, **scanquad.PRESETS["detail"])
+    again = scanquad.quad_mesh(pts, target_faces=2000, threads=1, **detail)
     assert np.array_equal(again.vertices, m.vertices)  # deterministic, whatever the thread count
+
+
+@pytest.mark.parametrize("name, faces, seed", [
+    ("torus", 2000, 4),   # a sliver next to a quad folded right over, at the inner equator
+    ("mug", 2000, 0),     # a tangle on the top cap, inside the rim
+    ("mug", 2000, 6),     # a tangle on the handle
+    ("mug", 2000, 7),     # a quad twisted about the handle's inner side
+    ("mug", 3000, 8),     # a quad at a fold on the body's side
+])
+def test_reconnect_mends_the_bad_quads_the_other_stages_leave_on_clean_clouds(name, faces, seed):
+    # The clean clouds' runs (docs/benchmarks.md, --clean 10) that kept a bad quad with every other
+    # stage of the quality preset: measured 1 each with the reconnection off, none with it.
+    pts = topology_clouds.SYNTHETIC[name](seed=seed)[0]
+    runs = {}
+    for flag in (False, True):
+        m = scanquad.quad_mesh(pts, target_faces=faces, **dict(scanquad.PRESETS["quality"], reconnect_bad_quads=flag))
+        c = scanquad.check_mesh(m.vertices, m.quads)
+        assert all(c[k] for k in ("quads_only", "all_vertices_used", "finite", "watertight", "manifold", "oriented",
+                                  "outward")), c
+        assert c["genus"] == 1 and c["components"] == 1 and len(m.quads) == faces, c
+        runs[flag] = (m, api.mesh_quality(pts, m.vertices, m.quads, folds=True))
+    (plain, before), (m, after) = runs[False], runs[True]
+    assert round(before["bad_corner_share"] * faces) == 1
+    assert after["bad_corner_share"] == 0 and after["reflex_share"] == 0
+    assert after["folded_share"] <= before["folded_share"]
+    assert after["mean_distance"] <= 1.05 * before["mean_distance"]
+    opt = m.report["optimisation"]
+    assert opt["reconnected_edges"] >= 1 and opt["corners_bad_after"] == 0 and "reconnect" in m.report["seconds"]
+    assert plain.report["optimisation"]["reconnected_edges"] == 0 and "reconnect" not in plain.report["seconds"]
+    again = scanquad.quad_mesh(pts, target_faces=faces, threads=1, **scanquad.PRESETS["quality"])
+    assert np.array_equal(again.quads, m.quads) and np.array_equal(again.vertices, m.vertices)
+
+
+def test_reconnect_on_a_real_scan_keeps_every_guarantee():
+    # The bundled bunny, detail preset, 2000 faces: measured 9 bad quads without the reconnection,
+    # 2 with it (4 rotations kept), valence 4 68.2% and 68.3%, mean distance 1.452 and 1.449
+    # (thousandths of the diagonal).
+    pts = _bunny()
+    plain = scanquad.quad_mesh(pts, target_faces=2000, **dict(scanquad.PRESETS["detail"], reconnect_bad_quads=False))
+    m = scanquad.quad_mesh(pts, target_faces=2000, **scanquad.PRESETS["detail"])
+    assert_guarantees(m)
+    assert len(m.quads) == 2000 and m.report["optimisation"]["reconnected_edges"] >= 1
+    before = api.mesh_quality(pts, plain.vertices, plain.quads, folds=True)
+    after = api.mesh_quality(pts, m.vertices, m.quads, folds=True)
+    assert after["bad_corner_share"] <= before["bad_corner_share"] / 3
+    assert after["folded_share"] <= before["folded_share"]
+    assert after["mean_distance"] <= 1.05 * before["mean_distance"]
+    # Each kept rotation makes up to four vertices irregular: at most 4 per rotation fewer of valence 4.
+    regular = lambda mesh: scanquad.check_mesh(mesh.vertices, mesh.quads)["valence4_share"] * len(mesh.vertices)  # noqa: E731
+    assert regular(m) >= regular(plain) - 4 * m.report["optimisation"]["reconnected_edges"]
+    for threads in (1, 2):  # deterministic, whatever the thread count
+        again = scanquad.quad_mesh(pts, target_faces=2000, threads=threads, **scanquad.PRESETS["detail"])
+        assert np.array_equal(again.quads, m.quads) and np.array_equal(again.vertices, m.vertices)
 
 
 def test_unfold_pleats_does_not_run_without_bad_quads():

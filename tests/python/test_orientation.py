@@ -64,7 +64,7 @@ def test_real_models_have_few_inside_out_quads(model):
 def test_untangle_lowers_the_inward_share(model):
     v, tris = _cgal_model(model)
     truth = (v, bench_quality.truth_normals(v, tris))
-    options = dict(scanquad.PRESETS["detail"])
+    options = dict(scanquad.PRESETS["detail"], reconnect_bad_quads=False)  # it changes the quads
     before = scanquad.quad_mesh(v, target_faces=2000, **dict(options, untangle=False))
     after = scanquad.quad_mesh(v, target_faces=2000, **dict(options, untangle=True))
     check = scanquad.check_mesh(after.vertices, after.quads)

@@ -1,0 +1,242 @@
+#include "reconnect.h"
+
+#include "corners.h"
+#include "exceptions.h"
+#include "knn.h"
+#include "mesh_check.h"
+#include "singularity.h"
+#include "vertex_faces.h"
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+
+namespace scanquad {
+namespace {
+
+// Passes of the corner repair after each rotation (up to one ring around the bad quads; the
+// repair's default is 12, up to two): the clean clouds and the real scans came out the same with
+// 7 as with 12, in half the time (armadillo, quality preset: the stage 0.69 s -> 0.38 s).
+constexpr int kRepairPasses = 7;
+
+int64_t count_bad(const Mesh& m) {
+    int64_t n = 0;
+    for (const Quad& q : m.quads) n += min_corner_sine(m.vertices, q) < kBadCornerSine;
+    return n;
+}
+
+Vec3 centre_of(const Mesh& m, const Quad& q) {
+    return 0.25 * (m.vertices[size_t(q[0])] + m.vertices[size_t(q[1])] + m.vertices[size_t(q[2])] + m.vertices[size_t(q[3])]);
+}
+
+// The faces' reference normals as reference_normals gives them, from one index of the oriented
+// samples; `sign` turns them to the side most faces agree with, found once (set on the first call).
+struct References {
+    const OrientedSamples& o;
+    const NearestNeighbors index;
+    int neighbors;
+    double sign = 0.0;
+    std::vector<uint32_t> idx;
+    std::vector<double> d2;
+
+    References(const OrientedSamples& oriented, int k) : o(oriented), index(oriented.points), neighbors(k) {}
+
+    Vec3 raw(const Mesh& m, const Quad& q) { return oriented_normal_at(index, o.normals, centre_of(m, q), neighbors, idx, d2); }
+
+    std::vector<Vec3> all(const Mesh& m) {
+        std::vector<Vec3> out(m.quads.size());
+        double agreement = 0.0;
+        for (size_t f = 0; f < m.quads.size(); ++f) {
+            out[f] = raw(m, m.quads[f]);
+            agreement += out[f].dot(quad_normal(m.vertices, m.quads[f]));
+        }
+        if (sign == 0.0) sign = agreement < 0.0 ? -1.0 : 1.0;
+        for (Vec3& n : out) n *= sign;
+        return out;
+    }
+};
+
+int64_t count_folded(const Mesh& m, const std::vector<Vec3>& reference) {
+    int64_t n = 0;
+    for (uint8_t f : folded_faces(m, reference)) n += f;
+    return n;
+}
+
+int index_in(const Quad& q, int32_t v) {
+    for (int k = 0; k < 4; ++k)
+        if (q[size_t(k)] == v) return k;
+    return -1;
+}
+
+// Rotates the edge from corner k to k+1 of face f1 (option 0 or 1: which of the hexagon's other
+// diagonals it becomes) in `m`; false when the link conditions forbid it (a vertex would fall
+// below valence 3, the hexagon repeats a vertex, or the new edge's ends already share a face).
+bool rotate(Mesh& m, const VertexFaces& vf, int32_t f1, int k, int option, int32_t& second) {
+    const Quad q1 = m.quads[size_t(f1)];
+    const int32_t u = q1[size_t(k)], v = q1[size_t((k + 1) % 4)];
+    const int32_t a = q1[size_t((k + 2) % 4)], b = q1[size_t((k + 3) % 4)];
+    const auto valence = [&](int32_t x) { return vf.end(size_t(x)) - vf.begin(size_t(x)); };
+    if (valence(u) < 4 || valence(v) < 4) return false;
+    int32_t f2 = -1;
+    for (const int32_t* g = vf.begin(size_t(v)); g != vf.end(size_t(v)); ++g) {
+        const Quad& q = m.quads[size_t(*g)];
+        const int l = index_in(q, v);
+        if (*g != f1 && q[size_t((l + 1) % 4)] == u) f2 = *g;
+    }
+    if (f2 < 0) return false;
+    const Quad q2 = m.quads[size_t(f2)];
+    const int l = index_in(q2, u);
+    const int32_t c = q2[size_t((l + 1) % 4)], d = q2[size_t((l + 2) % 4)];
+    const int32_t hex[6] = {v, a, b, u, c, d};
+    for (int i = 0; i < 6; ++i)
+        for (int j = i + 1; j < 6; ++j)
+            if (hex[i] == hex[j]) return false;
+    const int32_t x = option == 0 ? a : b, y = option == 0 ? c : d;
+    for (const int32_t* g = vf.begin(size_t(x)); g != vf.end(size_t(x)); ++g)
+        if (index_in(m.quads[size_t(*g)], y) >= 0) return false;  // x and y already share a face
+    m.quads[size_t(f1)] = option == 0 ? Quad{a, b, u, c} : Quad{b, u, c, d};
+    m.quads[size_t(f2)] = option == 0 ? Quad{c, d, v, a} : Quad{d, v, a, b};
+    second = f2;
+    return true;
+}
+
+// The samples of `samples` whose distance to the surface a change from `a` to `b` (same faces
+// count) may alter: those in the box of the changed faces' corners in both, grown by their mean
+// edge length twice.
+std::vector<Vec3f> samples_near_change(const std::vector<Vec3f>& samples, const Mesh& a, const Mesh& b) {
+    Eigen::AlignedBox3d box;
+    double edges = 0.0;
+    int64_t count = 0;
+    for (size_t f = 0; f < a.quads.size(); ++f) {
+        const Quad &p = a.quads[f], &q = b.quads[f];
+        bool changed = p != q;
+        for (int k = 0; k < 4 && !changed; ++k) changed = a.vertices[size_t(p[size_t(k)])] != b.vertices[size_t(q[size_t(k)])];
+        if (!changed) continue;
+        for (const Mesh* m : {&a, &b})
+            for (int k = 0; k < 4; ++k) {
+                const Quad& r = m == &a ? p : q;
+                box.extend(m->vertices[size_t(r[size_t(k)])]);
+                edges += (m->vertices[size_t(r[size_t(k)])] - m->vertices[size_t(r[size_t((k + 1) % 4)])]).norm();
+                ++count;
+            }
+    }
+    std::vector<Vec3f> out;
+    if (count == 0) return out;
+    const double margin = 2.0 * edges / double(count);
+    box.min().array() -= margin;
+    box.max().array() += margin;
+    for (const Vec3f& s : samples)
+        if (box.contains(s.cast<double>())) out.push_back(s);
+    return out;
+}
+
+}  // namespace
+
+ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, const OrientedSamples& oriented,
+                                   const ReconnectOptions& options, Progress* progress) {
+    if (options.rounds < 0) throw InvalidInput("reconnect_bad_quads: rounds must be 0 or more");
+    if (options.reference_neighbors < 1) throw InvalidInput("reconnect_bad_quads: reference_neighbors must be at least 1");
+    if (!(options.max_distance_growth > -1.0)) throw InvalidInput("reconnect_bad_quads: max_distance_growth must be above -1");
+    if (!(options.max_folded_share >= 0.0 && options.max_folded_share <= 1.0))
+        throw InvalidInput("reconnect_bad_quads: max_folded_share must be between 0 and 1");
+    if (oriented.points.size() != oriented.normals.size())
+        throw InvalidInput("reconnect_bad_quads: one oriented normal per oriented sample");
+    ReconnectStats stats;
+    stats.bad_before = stats.bad_after = count_bad(mesh);
+    if (stats.bad_before == 0 || mesh.quads.size() <= 6 || oriented.points.empty()) return stats;
+    const MeshCheck check_before = check_mesh(mesh);
+    References refs(oriented, options.reference_neighbors);
+    std::vector<Vec3> reference = refs.all(mesh);
+    int64_t folded = stats.folded = count_folded(mesh, reference);
+    if (double(folded) > options.max_folded_share * double(mesh.quads.size())) return stats;
+    // The samples' mean distance: exact before and after the stage, followed in between through
+    // the change each kept rotation makes near it (the whole mesh's is too slow to find per try).
+    const bool bounded = std::isfinite(options.max_distance_growth);
+    const std::vector<Vec3f> check_samples = bounded ? even_subsample(surface.samples(), 200000) : std::vector<Vec3f>();
+    const Mesh input = mesh;
+    double mean = stats.mean_before = stats.mean_after = bounded ? surface_distance(check_samples, mesh).mean : 0.0;
+    const double max_mean = (1.0 + options.max_distance_growth) * mean;
+    struct Try {
+        Mesh mesh;
+        int64_t bad = 0, folded = 0, deviation = 0;
+        bool operator<(const Try& o) const {
+            return bad != o.bad ? bad < o.bad : folded != o.folded ? folded < o.folded : deviation < o.deviation;
+        }
+    };
+    for (int round = 0; round < options.rounds && stats.bad_after > 0; ++round) {
+        int64_t kept = 0;
+        std::vector<int32_t> bad;
+        for (size_t f = 0; f < mesh.quads.size(); ++f)
+            if (min_corner_sine(mesh.vertices, mesh.quads[f]) < kBadCornerSine) bad.push_back(int32_t(f));
+        for (size_t i = 0; i < bad.size(); ++i) {
+            if (progress) progress->update((double(round) + double(i) / double(bad.size())) / double(options.rounds));
+            const int32_t f = bad[i];
+            if (!(min_corner_sine(mesh.vertices, mesh.quads[size_t(f)]) < kBadCornerSine)) continue;  // repaired since
+            const VertexFaces vf(mesh);
+            // Each of the quad's edges turned both ways, the corners around the two new quads repaired.
+            std::vector<Try> tries;
+            for (int k = 0; k < 4; ++k)
+                for (int option = 0; option < 2; ++option) {
+                    Try t{mesh};
+                    int32_t g = -1;
+                    if (!rotate(t.mesh, vf, f, k, option, g)) continue;
+                    ++stats.tried;
+                    std::vector<Vec3> r = reference;
+                    r[size_t(f)] = refs.sign * refs.raw(t.mesh, t.mesh.quads[size_t(f)]);
+                    r[size_t(g)] = refs.sign * refs.raw(t.mesh, t.mesh.quads[size_t(g)]);
+                    std::vector<uint8_t> near(mesh.quads.size(), 0);
+                    for (int32_t e : {f, g})
+                        for (int32_t v : t.mesh.quads[size_t(e)])
+                            for (const int32_t* h = vf.begin(size_t(v)); h != vf.end(size_t(v)); ++h) near[size_t(*h)] = 1;
+                    near[size_t(f)] = near[size_t(g)] = 1;
+                    CornerRepairOptions co;
+                    co.only = &near;
+                    co.passes = kRepairPasses;
+                    t.bad = repair_corners(t.mesh, surface, r, co).bad_after;
+                    if (t.bad >= stats.bad_after) continue;
+                    t.folded = count_folded(t.mesh, r);
+                    if (t.folded > folded) continue;
+                    t.deviation = valence_deviation(t.mesh);
+                    tries.push_back(std::move(t));
+                }
+            // The best that passes the whole checks: fresh references, the mesh's guarantees, the samples' distance.
+            std::stable_sort(tries.begin(), tries.end());
+            for (Try& t : tries) {
+                std::vector<Vec3> r = refs.all(t.mesh);
+                if (count_folded(t.mesh, r) > folded) continue;
+                if (!same_topology(check_before, check_mesh(t.mesh))) continue;
+                double change = 0.0;
+                if (bounded) {
+                    const std::vector<Vec3f> local = samples_near_change(check_samples, mesh, t.mesh);
+                    change = (surface_distance(local, t.mesh).mean - surface_distance(local, mesh).mean) *
+                             double(local.size()) / double(check_samples.size());
+                    if (mean + change > max_mean) continue;
+                }
+                mean += change;
+                mesh = std::move(t.mesh);
+                reference = std::move(r);
+                stats.bad_after = t.bad;
+                folded = count_folded(mesh, reference);
+                ++stats.kept;
+                ++kept;
+                break;
+            }
+        }
+        if (kept == 0) break;
+    }
+    // A bound the local estimates missed undoes the whole stage.
+    if (bounded && stats.kept > 0) {
+        stats.mean_after = surface_distance(check_samples, mesh).mean;
+        if (stats.mean_after > max_mean) {
+            mesh = input;
+            stats.bad_after = stats.bad_before;
+            stats.mean_after = stats.mean_before;
+            stats.kept = 0;
+            stats.reverted = true;
+        }
+    }
+    return stats;
+}
+
+}  // namespace scanquad
