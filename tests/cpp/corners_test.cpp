@@ -76,6 +76,43 @@ TEST(CornerRepair, MendsAVertexPushedAcrossItsNeighbour) {
         }
 }
 
+TEST(CornerRepair, MendsOnlyTheBadQuadsFlaggedWhenAsked) {
+    // Two vertices pushed across their neighbours, on the top and on the bottom side.
+    Mesh m = grid_cube(3);
+    const std::vector<size_t> top = top_interior(m);
+    ASSERT_FALSE(top.empty());
+    const size_t v = top[top.size() / 2];
+    size_t w = 0;
+    for (size_t i = 0; i < m.vertices.size(); ++i)
+        if ((m.vertices[i] - Vec3(m.vertices[v].x(), m.vertices[v].y(), 0.0)).norm() < 1e-9) w = i;
+    ASSERT_NE(w, v);
+    m.vertices[v] += Vec3(0.11, 0.11, 0.0);
+    m.vertices[w] += Vec3(0.11, 0.11, 0.0);
+    const Mesh before = m;
+    const int64_t bad = bad_quads(m);
+    // Only the quads at the top vertex flagged.
+    std::vector<uint8_t> only(m.quads.size(), 0);
+    for (size_t f = 0; f < m.quads.size(); ++f)
+        for (int32_t u : m.quads[f]) only[f] = only[f] || size_t(u) == v;
+    const std::vector<Vec3f> samples = cube_samples(20000);
+    const SampleSurface surface(samples);
+    CornerRepairOptions o;
+    o.only = &only;
+    const CornerRepairStats s = repair_corners(m, surface, cube_references(m), o);
+    EXPECT_EQ(s.bad_before, bad);          // counted over the whole mesh
+    EXPECT_EQ(s.bad_after, bad_quads(m));
+    EXPECT_GT(s.bad_after, 0);
+    EXPECT_LT(s.bad_after, bad);
+    EXPECT_EQ(m.vertices[w], before.vertices[w]);  // the bottom was not visited
+    for (size_t f = 0; f < m.quads.size(); ++f)
+        if (only[f]) {
+            EXPECT_GE(min_corner_sine(m.vertices, m.quads[f]), kBadCornerSine) << f;
+        }
+    // A flag per face, or nothing.
+    only.pop_back();
+    EXPECT_THROW(repair_corners(m, surface, cube_references(m), o), InvalidInput);
+}
+
 TEST(CornerRepair, NeverAddsBadQuadsAndIsDeterministic) {
     std::mt19937 rng(7);
     std::uniform_real_distribution<double> jitter(-0.06, 0.06);  // under half the spacing: nothing folds
