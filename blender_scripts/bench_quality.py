@@ -13,10 +13,10 @@ diagonal), and seconds (the run's total, and what the option adds to the raw run
         [--clouds bunny,kitten,hippo,armadillo] [--repeat N] [--sweep] [--clean N] [--align MODE]
 
 --sweep: instead, the quality and detail presets at half, once and twice each cloud's face count.
---clean N: instead, the quality preset with and without repair_corners on the clean synthetic
-clouds of topology_clouds.py (N seeds each, at 2000, 3000 and 4000 faces): quads with a bad corner,
-how many of them are folded or touch a folded quad (facing against the samples' own orientation),
-the folded quads, and the mean distance.
+--clean N: instead, the quality preset with and without repair_corners and reconnect_bad_quads on
+the clean synthetic clouds of topology_clouds.py (N seeds each, at 2000, 3000 and 4000 faces): quads
+with a bad corner, how many of them are folded or touch a folded quad (facing against the samples'
+own orientation), the folded quads, and the mean distance.
 --align MODE: the presets' alignment replaced by MODE (in every table), to compare the modes.
 
 The CGAL clouds come from, in order: --deb, /var/cache/apt/archives/libcgal-demo_*.deb, the
@@ -284,8 +284,9 @@ CLEAN_FACES = (2000, 3000, 4000)
 
 
 def clean(seeds, align=None):
-    """The quality preset with and without the corner repair on the clean synthetic clouds of
-    topology_clouds (SEEDS seeds each, at each of CLEAN_FACES): bad-corner quads per run, how many
+    """The quality preset with and without the corner repair (and the reconnection, which repairs
+    too) on the clean synthetic clouds of topology_clouds (SEEDS seeds each, at each of
+    CLEAN_FACES): bad-corner quads per run, how many
     of them are folded or touch a folded quad, the folded quads (against the samples' own
     orientation), and the mean distance."""
     import topology_clouds
@@ -305,7 +306,8 @@ def clean(seeds, align=None):
                 diag = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))
                 for flag in (False, True):
                     m = scanquad.quad_mesh(points, target_faces=faces,
-                                           **dict(preset("quality", align), repair_corners=flag))
+                                           **dict(preset("quality", align), repair_corners=flag,
+                                                  reconnect_bad_quads=flag))
                     check = scanquad.check_mesh(m.vertices, m.quads)
                     failed |= not all(check[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward"))
                     quality = api.mesh_quality(points, m.vertices, m.quads, folds=flag)

@@ -287,8 +287,10 @@ def quad_mesh(
                         the two others of their hexagon, as in the singularity reduction) and the
                         corners around repaired; the best rotation is kept if the mesh then has
                         fewer bad quads, no more folded ones and the samples no more than 5%
-                        farther. The face count, genus and every guarantee are kept; a kept
-                        rotation adds irregular vertices. report["optimisation"]
+                        farther. Without repair_corners the corners are repaired first. Nothing
+                        is rotated when more than 15% of the quads are folded (a base too coarse
+                        for the shape). The face count, genus and every guarantee are kept; a kept
+                        rotation makes up to four vertices irregular. report["optimisation"]
                         ["reconnected_edges"] counts the rotations kept.
     align_depth:        align="adaptive" or "adaptive_regular": kd-tree nodes down to this
                         depth (root 0) may take their own robust principal axes where their

@@ -82,12 +82,6 @@ void check_options(const Options& o) {
         throw InvalidInput("fill_weight_data must be between 0 and 100");
 }
 
-int64_t count_bad_quads(const Mesh& m) {
-    int64_t n = 0;
-    for (const Quad& q : m.quads) n += min_corner_sine(m.vertices, q) < kBadCornerSine;
-    return n;
-}
-
 // The samples' mean distance to `mesh` as unfold_pleats judges it (an even subsample of at most 200000).
 double unfold_check_distance(const SampleSurface& surface, const Mesh& mesh) {
     return surface_distance(even_subsample(surface.samples(), 200000), mesh).mean;
@@ -358,6 +352,13 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     // tori and mugs (10 seeds, 2000-4000 faces, quality preset): 5 bad quads in 5 of 90 runs -> none.
     if (options.reconnect_bad_quads && count_bad_quads(mesh) > 0) {
         clock.begin("reconnect");
+        // Rotations only where moving vertices does not help: without repair_corners the corners
+        // are repaired first (the raw bunny: 306 bad quads -> 54 before the rotations).
+        if (!options.repair_corners) {
+            const OrientedSamples& o = oriented_once();
+            repair_corners(mesh, *surface, reference_normals(mesh, o.points, o.normals, uo.reference_neighbors),
+                           CornerRepairOptions(), &progress);
+        }
         ReconnectOptions ro;
         ro.reference_neighbors = uo.reference_neighbors;
         const ReconnectStats r = reconnect_bad_quads(mesh, *surface, oriented_once(), ro, &progress);

@@ -20,12 +20,6 @@ namespace {
 // 7 as with 12, in half the time (armadillo, quality preset: the stage 0.69 s -> 0.38 s).
 constexpr int kRepairPasses = 7;
 
-int64_t count_bad(const Mesh& m) {
-    int64_t n = 0;
-    for (const Quad& q : m.quads) n += min_corner_sine(m.vertices, q) < kBadCornerSine;
-    return n;
-}
-
 Vec3 centre_of(const Mesh& m, const Quad& q) {
     return 0.25 * (m.vertices[size_t(q[0])] + m.vertices[size_t(q[1])] + m.vertices[size_t(q[2])] + m.vertices[size_t(q[3])]);
 }
@@ -143,7 +137,7 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
     if (oriented.points.size() != oriented.normals.size())
         throw InvalidInput("reconnect_bad_quads: one oriented normal per oriented sample");
     ReconnectStats stats;
-    stats.bad_before = stats.bad_after = count_bad(mesh);
+    stats.bad_before = stats.bad_after = count_bad_quads(mesh);
     if (stats.bad_before == 0 || mesh.quads.size() <= 6 || oriented.points.empty()) return stats;
     const MeshCheck check_before = check_mesh(mesh);
     References refs(oriented, options.reference_neighbors);

@@ -58,6 +58,13 @@ double min_corner_sine(const std::vector<Vec3>& vertices, const Quad& q, const V
 //! off straight or flat).
 constexpr double kBadCornerSine = 0.17364817766693033;  // sin(10 degrees)
 
+//! The quads of `mesh` with a corner below kBadCornerSine.
+inline int64_t count_bad_quads(const Mesh& mesh) {
+    int64_t n = 0;
+    for (const Quad& q : mesh.quads) n += min_corner_sine(mesh.vertices, q) < kBadCornerSine;
+    return n;
+}
+
 //! Unit normal of quad `q` (cross product of its diagonals), or zero.
 Vec3 quad_normal(const std::vector<Vec3>& vertices, const Quad& q);
 
