@@ -1,6 +1,7 @@
 #include "reconnect.h"
 
 #include "corners.h"
+#include "edge_rotation.h"
 #include "exceptions.h"
 #include "knn.h"
 #include "mesh_check.h"
@@ -11,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 namespace scanquad {
 namespace {
@@ -57,41 +59,21 @@ int64_t count_folded(const Mesh& m, const std::vector<Vec3>& reference) {
     return n;
 }
 
-int index_in(const Quad& q, int32_t v) {
-    for (int k = 0; k < 4; ++k)
-        if (q[size_t(k)] == v) return k;
-    return -1;
-}
-
 // Rotates the edge from corner k to k+1 of face f1 (option 0 or 1: which of the hexagon's other
-// diagonals it becomes) in `m`; false when the link conditions forbid it (a vertex would fall
-// below valence 3, the hexagon repeats a vertex, or the new edge's ends already share a face).
+// diagonals it becomes) in `m`, the other face changed going to `second`; false when the link
+// conditions forbid it (a vertex would fall below valence 3, the hexagon repeats a vertex, or the
+// new edge's ends already share a face).
 bool rotate(Mesh& m, const VertexFaces& vf, int32_t f1, int k, int option, int32_t& second) {
-    const Quad q1 = m.quads[size_t(f1)];
-    const int32_t u = q1[size_t(k)], v = q1[size_t((k + 1) % 4)];
-    const int32_t a = q1[size_t((k + 2) % 4)], b = q1[size_t((k + 3) % 4)];
+    const auto faces_around = [&](int32_t x) { return std::make_pair(vf.begin(size_t(x)), vf.end(size_t(x))); };
+    EdgeHexagon h;
+    if (!edge_hexagon(m.quads, f1, k, faces_around, h)) return false;
     const auto valence = [&](int32_t x) { return vf.end(size_t(x)) - vf.begin(size_t(x)); };
-    if (valence(u) < 4 || valence(v) < 4) return false;
-    int32_t f2 = -1;
-    for (const int32_t* g = vf.begin(size_t(v)); g != vf.end(size_t(v)); ++g) {
-        const Quad& q = m.quads[size_t(*g)];
-        const int l = index_in(q, v);
-        if (*g != f1 && q[size_t((l + 1) % 4)] == u) f2 = *g;
-    }
-    if (f2 < 0) return false;
-    const Quad q2 = m.quads[size_t(f2)];
-    const int l = index_in(q2, u);
-    const int32_t c = q2[size_t((l + 1) % 4)], d = q2[size_t((l + 2) % 4)];
-    const int32_t hex[6] = {v, a, b, u, c, d};
-    for (int i = 0; i < 6; ++i)
-        for (int j = i + 1; j < 6; ++j)
-            if (hex[i] == hex[j]) return false;
-    const int32_t x = option == 0 ? a : b, y = option == 0 ? c : d;
+    if (valence(h.u) < 4 || valence(h.v) < 4) return false;
+    const auto [x, y] = rotated_diagonal(h, option);
     for (const int32_t* g = vf.begin(size_t(x)); g != vf.end(size_t(x)); ++g)
-        if (index_in(m.quads[size_t(*g)], y) >= 0) return false;  // x and y already share a face
-    m.quads[size_t(f1)] = option == 0 ? Quad{a, b, u, c} : Quad{b, u, c, d};
-    m.quads[size_t(f2)] = option == 0 ? Quad{c, d, v, a} : Quad{d, v, a, b};
-    second = f2;
+        if (corner_of(m.quads[size_t(*g)], y) >= 0) return false;  // x and y already share a face
+    std::tie(m.quads[size_t(f1)], m.quads[size_t(h.f2)]) = rotated_quads(h, option);
+    second = h.f2;
     return true;
 }
 

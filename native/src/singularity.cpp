@@ -1,5 +1,6 @@
 #include "singularity.h"
 
+#include "edge_rotation.h"
 #include "exceptions.h"
 #include "knn.h"
 #include "mesh_check.h"
@@ -163,16 +164,10 @@ private:
         return n;
     }
 
-    static int index_in(const Quad& q, int32_t v) {
-        for (int k = 0; k < 4; ++k)
-            if (q[size_t(k)] == v) return k;
-        return -1;
-    }
-
     bool is_edge(int32_t a, int32_t c) const {
         for (int32_t f : vf_[size_t(a)]) {
             const Quad& q = m_.quads[size_t(f)];
-            const int k = index_in(q, a);
+            const int k = corner_of(q, a);
             if (q[size_t((k + 1) % 4)] == c || q[size_t((k + 3) % 4)] == c) return true;
         }
         return false;
@@ -182,7 +177,7 @@ private:
         out.clear();
         for (int32_t f : vf_[size_t(v)]) {
             const Quad& q = m_.quads[size_t(f)];
-            const int k = index_in(q, v);
+            const int k = corner_of(q, v);
             out.push_back(q[size_t((k + 1) % 4)]);
             out.push_back(q[size_t((k + 3) % 4)]);
         }
@@ -194,7 +189,7 @@ private:
     bool share_face(int32_t a, int32_t c, std::initializer_list<int32_t> except) const {
         for (int32_t f : vf_[size_t(a)]) {
             if (std::find(except.begin(), except.end(), f) != except.end()) continue;
-            if (index_in(m_.quads[size_t(f)], c) >= 0) return true;
+            if (corner_of(m_.quads[size_t(f)], c) >= 0) return true;
         }
         return false;
     }
@@ -305,9 +300,9 @@ private:
         if (alive_faces_ <= 6) return false;
         const int32_t f1 = vf_[size_t(v)][0], f2 = vf_[size_t(v)][1];
         const Quad q1 = m_.quads[size_t(f1)], q2 = m_.quads[size_t(f2)];
-        const int k = index_in(q1, v);
+        const int k = corner_of(q1, v);
         const int32_t a = q1[size_t((k + 1) % 4)], b = q1[size_t((k + 2) % 4)], c = q1[size_t((k + 3) % 4)];
-        const int l = index_in(q2, v);
+        const int l = corner_of(q2, v);
         if (q2[size_t((l + 1) % 4)] != c || q2[size_t((l + 3) % 4)] != a) return false;
         const int32_t d = q2[size_t((l + 2) % 4)];
         if (b == d || valence(a) < 4 || valence(c) < 4) return false;
@@ -334,7 +329,7 @@ public:
         const int32_t f1 = vf_[size_t(v)][0], f2 = vf_[size_t(v)][1];
         std::vector<int32_t> patch{f1, f2};
         const Quad& q1 = m_.quads[size_t(f1)];
-        const int k = index_in(q1, v);
+        const int k = corner_of(q1, v);
         for (int32_t w : {q1[size_t((k + 1) % 4)], q1[size_t((k + 3) % 4)]})
             if (valence(w) == 3)
                 for (int32_t g : vf_[size_t(w)]) patch.push_back(g);
@@ -349,7 +344,7 @@ public:
                 bool twin = false;
                 for (int32_t h : vf_[size_t(y)]) {
                     if (!in_patch(h)) continue;
-                    const int l = index_in(m_.quads[size_t(h)], y);
+                    const int l = corner_of(m_.quads[size_t(h)], y);
                     twin |= m_.quads[size_t(h)][size_t((l + 1) % 4)] == x;
                 }
                 if (!twin) boundary.emplace_back(x, y);
@@ -569,7 +564,7 @@ private:
         fan[0] = vf_[size_t(v)][0];
         for (size_t i = 0; i < n; ++i) {
             const Quad& q = m_.quads[size_t(fan[i])];
-            const int k = index_in(q, v);
+            const int k = corner_of(q, v);
             e[i] = q[size_t((k + 1) % 4)];
             d[i] = q[size_t((k + 2) % 4)];
             const int32_t next_edge = q[size_t((k + 3) % 4)];
@@ -580,7 +575,7 @@ private:
             int32_t next = -1;  // the face across (v, next_edge)
             for (int32_t g : vf_[size_t(v)]) {
                 const Quad& r = m_.quads[size_t(g)];
-                const int l = index_in(r, v);
+                const int l = corner_of(r, v);
                 if (g != fan[i] && r[size_t((l + 1) % 4)] == next_edge) next = g;
             }
             if (next < 0) return false;
@@ -615,25 +610,15 @@ private:
     // Rotates the edge from corner k to k+1 of face f1 when that changes the valence deviation by
     // at most `max_delta` (and by the least of the two ways); the faces before go to last_.
     bool try_rotate(int32_t f1, int k, int64_t max_delta = -1) {
-        const Quad q1 = m_.quads[size_t(f1)];
-        const int32_t u = q1[size_t(k)], v = q1[size_t((k + 1) % 4)];
-        const int32_t a = q1[size_t((k + 2) % 4)], b = q1[size_t((k + 3) % 4)];
+        EdgeHexagon h;
+        const auto faces_around = [&](int32_t x) {
+            const std::vector<int32_t>& l = vf_[size_t(x)];
+            return std::make_pair(l.data(), l.data() + l.size());
+        };
+        if (!edge_hexagon(m_.quads, f1, k, faces_around, h)) return false;
+        const int32_t u = h.u, v = h.v, a = h.a, b = h.b, c = h.c, d = h.d, f2 = h.f2;
         if (valence(u) < 4 || valence(v) < 4) return false;
-        int32_t f2 = -1;
-        for (int32_t g : vf_[size_t(v)]) {
-            const Quad& q = m_.quads[size_t(g)];
-            const int l = index_in(q, v);
-            if (g != f1 && q[size_t((l + 1) % 4)] == u) f2 = g;
-        }
-        if (f2 < 0) return false;
-        const Quad q2 = m_.quads[size_t(f2)];
-        const int l = index_in(q2, u);
-        const int32_t c = q2[size_t((l + 1) % 4)], d = q2[size_t((l + 2) % 4)];
-        // The hexagon v a b u c d.
-        const int32_t hex[6] = {v, a, b, u, c, d};
-        for (int i = 0; i < 6; ++i)
-            for (int j = i + 1; j < 6; ++j)
-                if (hex[i] == hex[j]) return false;
+        const Quad q1 = m_.quads[size_t(f1)], q2 = m_.quads[size_t(f2)];
         // Option 0: diagonal a-c; option 1: diagonal b-d.
         int64_t delta[2];
         const int64_t base = dev(valence(u) - 1) - dev(valence(u)) + dev(valence(v) - 1) - dev(valence(v));
@@ -642,10 +627,9 @@ private:
         const int first = delta[1] < delta[0] ? 1 : 0;
         for (int o : {first, 1 - first}) {
             if (delta[o] > max_delta) continue;
-            const int32_t x = o == 0 ? a : b, y = o == 0 ? c : d;
+            const auto [x, y] = rotated_diagonal(h, o);
             if (is_edge(x, y) || share_face(x, y, {f1, f2})) continue;
-            const Quad n1 = o == 0 ? Quad{a, b, u, c} : Quad{b, u, c, d};
-            const Quad n2 = o == 0 ? Quad{c, d, v, a} : Quad{d, v, a, b};
+            const auto [n1, n2] = rotated_quads(h, o);
             const Region before = measure({q1, q2});
             if (!acceptable(before, {n1, n2})) continue;
             last_ = {f1, f2, q1, q2};

@@ -76,12 +76,28 @@ Mesh with_edge_turned(Mesh m, double height) {
     return m;
 }
 
+// The samples of the cube [0,1]^3, their surface and orientation, made once for all the tests.
+struct CubeScan {
+    std::vector<Vec3f> samples = cube_samples(60000);
+    SampleSurface surface{samples};
+    OrientedSamples oriented = oriented_samples(surface);
+};
+
+const CubeScan& cube_scan() {
+    static const CubeScan scan;
+    return scan;
+}
+
+// Expects `m` to be `input` unchanged.
+void expect_unchanged(const Mesh& m, const Mesh& input) {
+    EXPECT_EQ(m.quads, input.quads);
+    EXPECT_EQ(m.vertices, input.vertices);
+}
+
 }  // namespace
 
 TEST(Reconnect, TurnsBackAnEdgeThatLeavesFlatCorners) {
-    const std::vector<Vec3f> samples = cube_samples(60000);
-    const SampleSurface surface(samples);
-    const OrientedSamples oriented = oriented_samples(surface);
+    const auto& [samples, surface, oriented] = cube_scan();
     const Mesh grid = grid_cube(3);  // 8 by 8 quads a side
     const Mesh turned = with_edge_turned(grid, 1.0);
     expect_closed(turned);
@@ -109,9 +125,7 @@ TEST(Reconnect, TurnsBackAnEdgeThatLeavesFlatCorners) {
 }
 
 TEST(Reconnect, KeepsTheSamplesWithinTheDistanceBound) {
-    const std::vector<Vec3f> samples = cube_samples(60000);
-    const SampleSurface surface(samples);
-    const OrientedSamples oriented = oriented_samples(surface);
+    const auto& [samples, surface, oriented] = cube_scan();
     Mesh m = with_edge_turned(grid_cube(3), 1.0);
     const double before = surface_distance(samples, m).mean;
     const ReconnectStats stats = reconnect_bad_quads(m, surface, oriented);  // 5% by default
@@ -128,21 +142,17 @@ TEST(Reconnect, KeepsTheSamplesWithinTheDistanceBound) {
     const ReconnectStats none = reconnect_bad_quads(tight, surface, oriented, o);
     EXPECT_EQ(none.kept, 0);
     EXPECT_EQ(none.bad_after, 2);
-    EXPECT_EQ(tight.quads, input.quads);
-    EXPECT_EQ(tight.vertices, input.vertices);
+    expect_unchanged(tight, input);
 }
 
 TEST(Reconnect, LeavesACleanMeshAndATooFoldedOneAlone) {
-    const std::vector<Vec3f> samples = cube_samples(60000);
-    const SampleSurface surface(samples);
-    const OrientedSamples oriented = oriented_samples(surface);
+    const auto& [samples, surface, oriented] = cube_scan();
     Mesh clean = grid_cube(3);
     const Mesh grid = clean;
     const ReconnectStats none = reconnect_bad_quads(clean, surface, oriented);
     EXPECT_EQ(none.bad_before, 0);
     EXPECT_EQ(none.tried, 0);
-    EXPECT_EQ(clean.quads, grid.quads);
-    EXPECT_EQ(clean.vertices, grid.vertices);
+    expect_unchanged(clean, grid);
     // The folded block on the top side (4 of 384 quads face inward) and a turned edge on the bottom:
     // with a share of folded quads allowed below theirs, nothing is tried.
     Mesh folded = with_edge_turned(folded_cube(), 0.0);
@@ -152,8 +162,7 @@ TEST(Reconnect, LeavesACleanMeshAndATooFoldedOneAlone) {
     const ReconnectStats skipped = reconnect_bad_quads(folded, surface, oriented, o);
     EXPECT_EQ(skipped.folded, 4);
     EXPECT_EQ(skipped.tried, 0);
-    EXPECT_EQ(folded.quads, input.quads);
-    EXPECT_EQ(folded.vertices, input.vertices);
+    expect_unchanged(folded, input);
     // With the default share the turned edge is mended.
     const ReconnectStats mended = reconnect_bad_quads(folded, surface, oriented);
     EXPECT_GE(mended.kept, 1);
@@ -162,9 +171,7 @@ TEST(Reconnect, LeavesACleanMeshAndATooFoldedOneAlone) {
 }
 
 TEST(Reconnect, RejectsWrongInput) {
-    const std::vector<Vec3f> samples = cube_samples(6000);
-    const SampleSurface surface(samples);
-    const OrientedSamples oriented = oriented_samples(surface);
+    const auto& [samples, surface, oriented] = cube_scan();
     Mesh m = with_edge_turned(grid_cube(2), 1.0);
     ReconnectOptions o;
     o.rounds = -1;
