@@ -502,9 +502,9 @@ def test_unfold_pleats_does_not_run_without_bad_quads():
 
 @pytest.mark.parametrize("name", ["sphere", "torus", "double_torus", "mug", "two_spheres", "sphere_outliers"])
 def test_quality_preset_leaves_no_bad_corner_on_clean_clouds(name):
-    # 3000 faces, seed 0. docs/benchmarks.md has 5 seeds of each at 2000, 3000 and 4000 faces: the
-    # clouds without handles have none in 45 of 45 runs, the torus and the mug in 28 of 30, the
-    # double torus in 15 of 15 (5 of 15 with the preset in axis mode).
+    # 3000 faces, seed 0. docs/benchmarks.md has 5 and 10 seeds of each at 2000, 3000 and 4000
+    # faces: none in 90 of 90 runs and in 180 of 180 (the five runs that kept one bad quad before
+    # the reconnection are in test_reconnect_mends_the_bad_quads_the_other_stages_leave_on_clean_clouds).
     pts = topology_clouds.SYNTHETIC[name](seed=0)[0]
     m = scanquad.quad_mesh(pts, target_faces=3000, **scanquad.PRESETS["quality"])
     assert api.mesh_quality(pts, m.vertices, m.quads)["bad_corner_share"] == 0
