@@ -19,7 +19,8 @@ namespace {
 
 // Passes of the corner repair after each rotation (up to one ring around the bad quads; the
 // repair's default is 12, up to two): the clean clouds and the real scans came out the same with
-// 7 as with 12, in half the time (armadillo, quality preset: the stage 0.69 s -> 0.38 s).
+// 7 as with 12 but for the hippo's detail preset (1 bad quad left against 0), in half the time
+// (armadillo, quality preset: the stage 0.69 s -> 0.38 s).
 constexpr int kRepairPasses = 7;
 
 Vec3 centre_of(const Mesh& m, const Quad& q) {
@@ -59,21 +60,17 @@ int64_t count_folded(const Mesh& m, const std::vector<Vec3>& reference) {
     return n;
 }
 
-// Rotates the edge from corner k to k+1 of face f1 (option 0 or 1: which of the hexagon's other
-// diagonals it becomes) in `m`, the other face changed going to `second`; false when the link
-// conditions forbid it (a vertex would fall below valence 3, the hexagon repeats a vertex, or the
-// new edge's ends already share a face).
-bool rotate(Mesh& m, const VertexFaces& vf, int32_t f1, int k, int option, int32_t& second) {
+// Whether the edge from corner k to k+1 of face f1 may rotate to the hexagon's other diagonal
+// `option` (0 or 1), its hexagon going to `h`: not when a vertex would fall below valence 3, the
+// hexagon repeats a vertex, or the new edge's ends already share a face.
+bool can_rotate(const Mesh& m, const VertexFaces& vf, int32_t f1, int k, int option, EdgeHexagon& h) {
     const auto faces_around = [&](int32_t x) { return std::make_pair(vf.begin(size_t(x)), vf.end(size_t(x))); };
-    EdgeHexagon h;
     if (!edge_hexagon(m.quads, f1, k, faces_around, h)) return false;
     const auto valence = [&](int32_t x) { return vf.end(size_t(x)) - vf.begin(size_t(x)); };
     if (valence(h.u) < 4 || valence(h.v) < 4) return false;
     const auto [x, y] = rotated_diagonal(h, option);
     for (const int32_t* g = vf.begin(size_t(x)); g != vf.end(size_t(x)); ++g)
-        if (corner_of(m.quads[size_t(*g)], y) >= 0) return false;  // x and y already share a face
-    std::tie(m.quads[size_t(f1)], m.quads[size_t(h.f2)]) = rotated_quads(h, option);
-    second = h.f2;
+        if (corner_of(m.quads[size_t(*g)], y) >= 0) return false;
     return true;
 }
 
@@ -154,10 +151,12 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
             std::vector<Try> tries;
             for (int k = 0; k < 4; ++k)
                 for (int option = 0; option < 2; ++option) {
-                    Try t{mesh};
-                    int32_t g = -1;
-                    if (!rotate(t.mesh, vf, f, k, option, g)) continue;
+                    EdgeHexagon h;
+                    if (!can_rotate(mesh, vf, f, k, option, h)) continue;
                     ++stats.tried;
+                    const int32_t g = h.f2;
+                    Try t{mesh};
+                    std::tie(t.mesh.quads[size_t(f)], t.mesh.quads[size_t(g)]) = rotated_quads(h, option);
                     std::vector<Vec3> r = reference;
                     r[size_t(f)] = refs.sign * refs.raw(t.mesh, t.mesh.quads[size_t(f)]);
                     r[size_t(g)] = refs.sign * refs.raw(t.mesh, t.mesh.quads[size_t(g)]);
