@@ -1,7 +1,5 @@
 #include "pipeline.h"
 
-#include "reconnect.h"
-
 #include "components.h"
 #include "corners.h"
 #include "exceptions.h"
@@ -349,7 +347,8 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         clock.end();
     }
     // Last, what moving vertices left: bad quads whose connectivity forces them (reconnect.h). Clean
-    // tori and mugs (10 seeds, 2000-4000 faces, quality preset): 5 bad quads in 5 of 90 runs -> none.
+    // tori, double tori and mugs (10 seeds, 2000-4000 faces, quality preset): 5 bad quads in 5 of 90
+    // runs -> none.
     if (options.reconnect_bad_quads && count_bad_quads(mesh) > 0) {
         clock.begin("reconnect");
         // Rotations only where moving vertices does not help: without repair_corners the corners
