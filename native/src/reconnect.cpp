@@ -23,34 +23,22 @@ namespace {
 // (armadillo, quality preset: the stage 0.69 s -> 0.38 s).
 constexpr int kRepairPasses = 7;
 
-Vec3 centre_of(const Mesh& m, const Quad& q) {
-    return 0.25 * (m.vertices[size_t(q[0])] + m.vertices[size_t(q[1])] + m.vertices[size_t(q[2])] + m.vertices[size_t(q[3])]);
-}
-
-// The faces' reference normals as reference_normals gives them, from one index of the oriented
-// samples; `sign` turns them to the side most faces agree with, found once (set on the first call).
+// The faces' reference normals (reference_normals) from one index of the oriented samples, and
+// the turn they take on the mesh as it stands (`sign`): what a face changed by a try is judged by.
 struct References {
     const OrientedSamples& o;
     const NearestNeighbors index;
     int neighbors;
-    double sign = 0.0;
+    double sign = 1.0;
     std::vector<uint32_t> idx;
     std::vector<double> d2;
 
     References(const OrientedSamples& oriented, int k) : o(oriented), index(oriented.points), neighbors(k) {}
 
-    Vec3 raw(const Mesh& m, const Quad& q) { return oriented_normal_at(index, o.normals, centre_of(m, q), neighbors, idx, d2); }
+    std::vector<Vec3> all(const Mesh& m, double& turn) { return reference_normals(m, index, o.normals, neighbors, &turn); }
 
-    std::vector<Vec3> all(const Mesh& m) {
-        std::vector<Vec3> out(m.quads.size());
-        double agreement = 0.0;
-        for (size_t f = 0; f < m.quads.size(); ++f) {
-            out[f] = raw(m, m.quads[f]);
-            agreement += out[f].dot(quad_normal(m.vertices, m.quads[f]));
-        }
-        if (sign == 0.0) sign = agreement < 0.0 ? -1.0 : 1.0;
-        for (Vec3& n : out) n *= sign;
-        return out;
+    Vec3 of(const Mesh& m, const Quad& q) {
+        return sign * oriented_normal_at(index, o.normals, quad_centre(m.vertices, q), neighbors, idx, d2);
     }
 };
 
@@ -81,18 +69,18 @@ std::vector<Vec3f> samples_near_change(const std::vector<Vec3f>& samples, const 
     Eigen::AlignedBox3d box;
     double edges = 0.0;
     int64_t count = 0;
+    const auto add = [&](const Mesh& m, const Quad& q) {
+        for (int k = 0; k < 4; ++k) {
+            box.extend(m.vertices[size_t(q[size_t(k)])]);
+            edges += (m.vertices[size_t(q[size_t(k)])] - m.vertices[size_t(q[size_t((k + 1) % 4)])]).norm();
+            ++count;
+        }
+    };
     for (size_t f = 0; f < a.quads.size(); ++f) {
         const Quad &p = a.quads[f], &q = b.quads[f];
         bool changed = p != q;
         for (int k = 0; k < 4 && !changed; ++k) changed = a.vertices[size_t(p[size_t(k)])] != b.vertices[size_t(q[size_t(k)])];
-        if (!changed) continue;
-        for (const Mesh* m : {&a, &b})
-            for (int k = 0; k < 4; ++k) {
-                const Quad& r = m == &a ? p : q;
-                box.extend(m->vertices[size_t(r[size_t(k)])]);
-                edges += (m->vertices[size_t(r[size_t(k)])] - m->vertices[size_t(r[size_t((k + 1) % 4)])]).norm();
-                ++count;
-            }
+        if (changed) add(a, p), add(b, q);
     }
     std::vector<Vec3f> out;
     if (count == 0) return out;
@@ -120,7 +108,7 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
     if (stats.bad_before == 0 || mesh.quads.size() <= 6 || oriented.points.empty()) return stats;
     const MeshCheck check_before = check_mesh(mesh);
     References refs(oriented, options.reference_neighbors);
-    std::vector<Vec3> reference = refs.all(mesh);
+    std::vector<Vec3> reference = refs.all(mesh, refs.sign);
     int64_t folded = stats.folded = count_folded(mesh, reference);
     if (double(folded) > options.max_folded_share * double(mesh.quads.size())) return stats;
     // The samples' mean distance: exact before and after the stage, followed in between through
@@ -142,11 +130,11 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
         std::vector<int32_t> bad;
         for (size_t f = 0; f < mesh.quads.size(); ++f)
             if (min_corner_sine(mesh.vertices, mesh.quads[f]) < kBadCornerSine) bad.push_back(int32_t(f));
+        VertexFaces vf(mesh);  // rebuilt after each kept rotation
         for (size_t i = 0; i < bad.size(); ++i) {
             if (progress) progress->update((double(round) + double(i) / double(bad.size())) / double(options.rounds));
             const int32_t f = bad[i];
             if (!(min_corner_sine(mesh.vertices, mesh.quads[size_t(f)]) < kBadCornerSine)) continue;  // repaired since
-            const VertexFaces vf(mesh);
             // Each of the quad's edges turned both ways, the corners around the two new quads repaired.
             std::vector<Try> tries;
             for (int k = 0; k < 4; ++k)
@@ -158,13 +146,13 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
                     Try t{mesh};
                     std::tie(t.mesh.quads[size_t(f)], t.mesh.quads[size_t(g)]) = rotated_quads(h, option);
                     std::vector<Vec3> r = reference;
-                    r[size_t(f)] = refs.sign * refs.raw(t.mesh, t.mesh.quads[size_t(f)]);
-                    r[size_t(g)] = refs.sign * refs.raw(t.mesh, t.mesh.quads[size_t(g)]);
+                    r[size_t(f)] = refs.of(t.mesh, t.mesh.quads[size_t(f)]);
+                    r[size_t(g)] = refs.of(t.mesh, t.mesh.quads[size_t(g)]);
+                    // The two new quads and those sharing a vertex with them (f and g among them).
                     std::vector<uint8_t> near(mesh.quads.size(), 0);
                     for (int32_t e : {f, g})
                         for (int32_t v : t.mesh.quads[size_t(e)])
-                            for (const int32_t* h = vf.begin(size_t(v)); h != vf.end(size_t(v)); ++h) near[size_t(*h)] = 1;
-                    near[size_t(f)] = near[size_t(g)] = 1;
+                            for (const int32_t* n = vf.begin(size_t(v)); n != vf.end(size_t(v)); ++n) near[size_t(*n)] = 1;
                     CornerRepairOptions co;
                     co.only = &near;
                     co.passes = kRepairPasses;
@@ -178,9 +166,10 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
             // The best that passes the whole checks: fresh references, the mesh's guarantees, the samples' distance.
             std::stable_sort(tries.begin(), tries.end());
             for (Try& t : tries) {
-                std::vector<Vec3> r = refs.all(t.mesh);
-                if (count_folded(t.mesh, r) > folded) continue;
-                if (!same_topology(check_before, check_mesh(t.mesh))) continue;
+                double turn = 1.0;
+                std::vector<Vec3> r = refs.all(t.mesh, turn);
+                const int64_t now_folded = count_folded(t.mesh, r);
+                if (now_folded > folded || !same_topology(check_before, check_mesh(t.mesh))) continue;
                 double change = 0.0;
                 if (bounded) {
                     const std::vector<Vec3f> local = samples_near_change(check_samples, mesh, t.mesh);
@@ -191,8 +180,10 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
                 mean += change;
                 mesh = std::move(t.mesh);
                 reference = std::move(r);
+                refs.sign = turn;
                 stats.bad_after = t.bad;
-                folded = count_folded(mesh, reference);
+                folded = now_folded;
+                vf = VertexFaces(mesh);
                 ++stats.kept;
                 ++kept;
                 break;

@@ -65,6 +65,11 @@ inline int64_t count_bad_quads(const Mesh& mesh) {
     return n;
 }
 
+//! Centre of quad `q`: the mean of its corners.
+inline Vec3 quad_centre(const std::vector<Vec3>& v, const Quad& q) {
+    return 0.25 * (v[size_t(q[0])] + v[size_t(q[1])] + v[size_t(q[2])] + v[size_t(q[3])]);
+}
+
 //! Unit normal of quad `q` (cross product of its diagonals), or zero.
 Vec3 quad_normal(const std::vector<Vec3>& vertices, const Quad& q);
 

@@ -41,10 +41,6 @@ Vec3 area_normal(const std::vector<Vec3>& v, const Quad& q) {
     return (v[size_t(q[2])] - v[size_t(q[0])]).cross(v[size_t(q[3])] - v[size_t(q[1])]);
 }
 
-Vec3 centre(const std::vector<Vec3>& v, const Quad& q) {
-    return 0.25 * (v[size_t(q[0])] + v[size_t(q[1])] + v[size_t(q[2])] + v[size_t(q[3])]);
-}
-
 // `set` (sorted face indices) grown by `rings` rings of faces sharing a vertex; sorted.
 std::vector<int32_t> grow(const Mesh& m, const FaceTopology& t, std::vector<int32_t> set, int rings,
                           std::vector<uint8_t>& mark) {
@@ -292,7 +288,7 @@ bool reembed(Mesh& m, const Region& r, const SampleSurface& surface, const std::
     for (int32_t f : r.faces) old_bad += bad_face(old, m.quads[size_t(f)], reference[size_t(f)]);
     std::vector<uint32_t> near, idx;
     for (int32_t f : r.faces) {
-        surface.nearest(centre(old, m.quads[size_t(f)]), 6, idx);
+        surface.nearest(quad_centre(old, m.quads[size_t(f)]), 6, idx);
         near.insert(near.end(), idx.begin(), idx.end());
     }
     auto onto_samples = [&](Vec3 p, int rounds) {
@@ -341,7 +337,7 @@ bool reembed(Mesh& m, const Region& r, const SampleSurface& surface, const std::
     if (ok && new_bad > old_bad) ok = false, ++stats.more_bad;
     if (ok) {
         for (int32_t f : r.faces) {
-            surface.nearest(centre(m.vertices, m.quads[size_t(f)]), 6, idx);
+            surface.nearest(quad_centre(m.vertices, m.quads[size_t(f)]), 6, idx);
             near.insert(near.end(), idx.begin(), idx.end());
         }
         std::sort(near.begin(), near.end());
@@ -442,19 +438,29 @@ std::vector<Vec3> reference_normals(const Mesh& mesh, const std::vector<Vec3>& p
                                     int neighbors) {
     if (neighbors < 1) throw InvalidInput("reference_normals: neighbors must be at least 1");
     if (points.size() != normals.size()) throw InvalidInput("reference_normals: one normal per point");
+    if (points.empty()) return std::vector<Vec3>(mesh.quads.size(), Vec3::Zero());
+    return reference_normals(mesh, NearestNeighbors(points), normals, neighbors);
+}
+
+std::vector<Vec3> reference_normals(const Mesh& mesh, const NearestNeighbors& index, const std::vector<Vec3>& normals,
+                                    int neighbors, double* sign) {
+    if (neighbors < 1) throw InvalidInput("reference_normals: neighbors must be at least 1");
+    if (index.size() != normals.size()) throw InvalidInput("reference_normals: one normal per point");
     const size_t nf = mesh.quads.size();
     std::vector<Vec3> out(nf, Vec3::Zero());
-    if (points.empty()) return out;
-    const NearestNeighbors index(points);
+    if (sign) *sign = 1.0;
+    if (index.size() == 0) return out;
     std::vector<uint32_t> idx;
     std::vector<double> d2;
     double agreement = 0.0;
     for (size_t f = 0; f < nf; ++f) {
-        out[f] = oriented_normal_at(index, normals, centre(mesh.vertices, mesh.quads[f]), neighbors, idx, d2);
+        out[f] = oriented_normal_at(index, normals, quad_centre(mesh.vertices, mesh.quads[f]), neighbors, idx, d2);
         agreement += out[f].dot(area_normal(mesh.vertices, mesh.quads[f]));
     }
-    if (agreement < 0.0)
+    if (agreement < 0.0) {
         for (Vec3& n : out) n = -n;
+        if (sign) *sign = -1.0;
+    }
     return out;
 }
 

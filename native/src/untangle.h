@@ -54,6 +54,10 @@ Vec3 oriented_normal_at(const NearestNeighbors& index, const std::vector<Vec3>& 
 //! faces agree with (area-weighted). Zero where the sum vanishes.
 std::vector<Vec3> reference_normals(const Mesh& mesh, const std::vector<Vec3>& points, const std::vector<Vec3>& normals,
                                     int neighbors = 8);
+//! The same with the points' `index` built by the caller (for a mesh judged many times); `sign`,
+//! if given, receives the turn applied to the samples' normals (1 or -1).
+std::vector<Vec3> reference_normals(const Mesh& mesh, const NearestNeighbors& index, const std::vector<Vec3>& normals,
+                                    int neighbors = 8, double* sign = nullptr);
 
 //! An even subsample (at most options.max_samples) of the samples of `surface` with their
 //! consistently oriented normals (oriented_normals): what folded faces are judged against. It
