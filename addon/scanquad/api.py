@@ -219,6 +219,7 @@ def quad_mesh(
     repair_corners=False,
     unfold_pleats=False,
     reconnect_bad_quads=False,
+    surface_adjacency=False,
     align_depth=8,
     threads=0,
 ) -> QuadMesh:
@@ -292,6 +293,14 @@ def quad_mesh(
                         for the shape). The face count, genus and every guarantee are kept; a kept
                         rotation makes up to four vertices irregular. report["optimisation"]
                         ["reconnected_edges"] counts the rotations kept.
+    surface_adjacency:  join vertices only where the samples show them adjacent along the surface
+                        (their k-nearest-neighbour graph), not merely near in space: kd-tree
+                        nodes holding several pieces of surface (two ears, both sheets of a thin
+                        part) are split by piece, and the tiles, the interconnection and the
+                        fill-up connect adjacent leaves only, so no quad webs across a gap.
+                        report["interconnect_pieces"] counts the disks the interconnection left
+                        apart, report["fallbacks"]["fillup_off_surface"] the fill-up quads whose
+                        new edge is not along the surface.
     align_depth:        align="adaptive" or "adaptive_regular": kd-tree nodes down to this
                         depth (root 0) may take their own robust principal axes where their
                         shape differs (0-16).
@@ -339,7 +348,8 @@ def quad_mesh(
         raise ValueError("threads must be 0 (all cores) to 64; got %d" % threads)
     for name, flag in (("reduce_singularities", reduce_singularities), ("project_subdivision", project_subdivision),
                        ("untangle", untangle), ("repair_corners", repair_corners),
-                       ("unfold_pleats", unfold_pleats), ("reconnect_bad_quads", reconnect_bad_quads)):
+                       ("unfold_pleats", unfold_pleats), ("reconnect_bad_quads", reconnect_bad_quads),
+                       ("surface_adjacency", surface_adjacency)):
         if not isinstance(flag, (bool, np.bool_)):
             raise ValueError("%s must be True or False; got %r" % (name, flag))
 
@@ -363,6 +373,7 @@ def quad_mesh(
         "repair_corners": bool(repair_corners),
         "unfold_pleats": bool(unfold_pleats),
         "reconnect_bad_quads": bool(reconnect_bad_quads),
+        "surface_adjacency": bool(surface_adjacency),
         "align_depth": align_depth,
         "threads": threads,
     }

@@ -63,6 +63,7 @@ Options options_of(const py::dict& d) {
     get("unfold_pleats", o.unfold_pleats);
     get("reconnect_bad_quads", o.reconnect_bad_quads);
     get("fill_weight_data", o.fill_weight_data);
+    get("surface_adjacency", o.surface_adjacency);
     if (d.contains("topology")) {
         const auto topology = d["topology"].cast<std::string>();
         if (topology != "sphere" && topology != "auto") throw InvalidInput("topology must be 'sphere' or 'auto'");
@@ -95,6 +96,7 @@ py::dict report_of(const Report& r) {
     fallbacks["interconnect_relaxed"] = r.interconnect_relaxed;
     fallbacks["fillup_relaxed"] = r.fillup_relaxed;
     fallbacks["fillup_split_vertices"] = r.fillup_split_vertices;
+    fallbacks["fillup_off_surface"] = r.fillup_off_surface;
     d["fallbacks"] = fallbacks;
     py::dict optimisation;
     optimisation["singularity_rotations"] = r.singularity_rotations;
@@ -121,6 +123,8 @@ py::dict report_of(const Report& r) {
     py::dict bridges;
     bridges["split"] = r.bridges_split;
     bridges["merged"] = r.bridges_merged;
+    bridges["pieces_joined"] = r.fillup_pieces_joined;
+    d["interconnect_pieces"] = r.interconnect_pieces;
     d["bridges"] = bridges;
     d["fillup_unsupported"] = r.fillup_unsupported;
     py::list warnings;

@@ -287,6 +287,9 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
         report.leaf_plane_fallbacks += r.leaf_plane_fallbacks;
         report.leaf_clipped += r.leaf_clipped;
         report.interconnect_relaxed += r.interconnect_relaxed;
+        report.interconnect_pieces += r.interconnect_pieces;
+        report.fillup_off_surface += r.fillup_off_surface;
+        report.fillup_pieces_joined += r.fillup_pieces_joined;
         report.fillup_relaxed += r.fillup_relaxed;
         report.fillup_split_vertices += r.fillup_split_vertices;
         report.fillup_unsupported += r.fillup_unsupported;

@@ -4,6 +4,8 @@
 
 #include "exceptions.h"
 #include "knn.h"
+#include "surface_graph.h"
+#include "union_find.h"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -11,6 +13,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <numeric>
 #include <queue>
 #include <unordered_map>
 #include <unordered_set>
@@ -140,6 +143,18 @@ public:
         }
         alive_.assign(from_.size(), 1);
         stamp_.assign(from_.size(), 0);
+        if (options.adjacency) {
+            // Each loop's piece (connected component of the quads): a merge of two pieces adds no handle.
+            UnionFind<int32_t> pieces(mesh.vertices.size());
+            for (const Quad& q : mesh.quads)
+                for (int k = 1; k < 4; ++k) pieces.unite(q[0], q[size_t(k)]);
+            for (size_t loop = 0; loop < loop_start_.size(); ++loop)
+                loop_piece_.push_back(loop_size_[loop] > 0 ? pieces.find(from_[size_t(loop_start_[loop])]) : -1);
+            piece_root_.resize(mesh.vertices.size());
+            std::iota(piece_root_.begin(), piece_root_.end(), 0);
+            out_of_.assign(mesh.vertices.size(), -1);
+            for (int32_t h = 0; h < int32_t(from_.size()); ++h) out_of_[size_t(from_[size_t(h)])] = h;
+        }
         open_ = int64_t(from_.size());
         initial_open_ = std::max<int64_t>(1, open_);
         double total = 0.0;
@@ -177,19 +192,29 @@ public:
         // SPEC: relax the filters in steps, then fall back; never fail. A relaxed level places one
         // quad only, then the strict filters apply again; past a budget of such steps (a
         // pathological cloud) the relaxed level stays, to keep the fill-up near-linear.
-        int level = kStrict;
+        // With adjacency, the levels along the surface come first, and surface bridges before the
+        // paper's levels.
+        const int start = options_.adjacency ? kSurface : kStrict;
+        int level = start;
         int64_t relaxed_steps = 0;
         for (;;) {
             close_small_loops();
             if (open_ == 0) break;
             seed(level);
-            const bool one_step = level > kStrict && relaxed_steps < kRelaxedStepBudget;
+            const bool one_step = level > start && relaxed_steps < kRelaxedStepBudget;
             const int64_t closed = drain(level, one_step ? 1 : std::numeric_limits<int64_t>::max());
             if (open_ == 0) break;
-            if (closed > 0 && level > kStrict) {
+            if (closed > 0 && level > start) {
                 ++relaxed_steps;
-                ++stats_.relaxed;
-                if (one_step) level = kStrict;
+                if (level >= kStrict) {
+                    ++stats_.relaxed;
+                    if (options_.adjacency) stats_.surface_relaxed += closed;
+                }
+                if (one_step) level = start;
+                continue;
+            }
+            if (level == kSurface && add_surface_bridge(level)) {
+                level = start;
                 continue;
             }
             if (level < kAnything) {
@@ -214,8 +239,12 @@ private:
     // Filter levels: the paper's distinct-tiles filter, then any triple that keeps the mesh
     // manifold. (A fold test on the neighbours' normals was tried as a level between them: on
     // five real and synthetic clouds it raised the share of long fill quads, so it is not used.)
-    static constexpr int kStrict = 0, kAnything = 1;
+    // With adjacency, a level comes first where the new edge joins leaves at most two steps apart
+    // along the surface; the quads of adjacent leaves, and among them those over three distinct
+    // tiles (the paper's filter), come first (kNotAdjacent, kNotDistinct).
+    static constexpr int kSurface = 0, kStrict = 1, kAnything = 2;
     static constexpr int64_t kRelaxedStepBudget = 256;
+    static constexpr double kNotAdjacent = 2.0, kNotDistinct = 1.0;  // the objective is below 1
 
     int32_t to(int32_t h) const { return from_[size_t(next_[size_t(h)])]; }
     const Vec3& pos(int32_t v) const { return mesh_.vertices[size_t(v)]; }
@@ -228,16 +257,26 @@ private:
         if (!alive_[size_t(h)] || loop_size_[size_t(loop_[size_t(h)])] < 6) return -1.0;
         const int32_t l = prev_[size_t(h)], r = next_[size_t(h)];
         const int32_t p0 = from_[size_t(l)], p1 = from_[size_t(h)], p2 = from_[size_t(r)], p3 = to(r);
-        if (level == kStrict) {
-            const int32_t fl = face_[size_t(l)], fc = face_[size_t(h)], fr = face_[size_t(r)];
-            if (fl == fc || fc == fr || fl == fr) return -1.0;
-        }
+        const bool distinct = face_[size_t(l)] != face_[size_t(h)] && face_[size_t(h)] != face_[size_t(r)] &&
+                              face_[size_t(l)] != face_[size_t(r)];
+        if (level == kStrict && !distinct) return -1.0;
         if (p0 == p3 || p0 == p1 || p0 == p2 || p3 == p1 || p3 == p2 || p1 == p2) return -1.0;
         // p1 and p2 become inner vertices: they must not lie on any other stretch of boundary.
         if (on_boundary_[size_t(p1)] != 1 || on_boundary_[size_t(p2)] != 1) return -1.0;
         if (edges_.count(edge_key(p0, p3))) return -1.0;  // the new edge would be a third face's
+        double penalty = 0.0;
+        if (level == kSurface) {
+            const bool adjacent = options_.adjacency->adjacent(p0, p3);
+            if (!adjacent && !two_steps(p0, p3)) return -1.0;
+            // The quad p0 p3 p2 p1 faces as the three faces it closes on (no fold over them).
+            const Vec3 n = (pos(p2) - pos(p0)).cross(pos(p1) - pos(p3));
+            for (int32_t e : {l, h, r})
+                if (!(n.dot(face_normal(face_[size_t(e)])) > 0.0)) return -1.0;
+            penalty = (adjacent ? 0.0 : kNotAdjacent) + (distinct ? 0.0 : kNotDistinct);
+        }
         double cost = fillup_objective(pos(p0), pos(p1), pos(p2), pos(p3), options_);
         if (shape) *shape = cost;
+        cost += penalty;
         if (options_.weight_size > 0.0)
             cost += options_.weight_size * std::max(0.0, (pos(p0) - pos(p3)).norm() / mean_edge_ - 1.0);
         if (samples_) {
@@ -342,14 +381,14 @@ private:
             double shape = 0.0;
             const double cost = evaluate(e.h, level, &unsupported, &shape);
             if (cost < 0.0) continue;  // an edge appeared since it was queued
-            if (bridges_ && options_.bridge_meet > 0.0 && merges_left() && meeting_bridge(e.h, level)) {
+            if (bridges_ && level >= kStrict && options_.bridge_meet > 0.0 && merges_left() && meeting_bridge(e.h, level)) {
                 // The quad would run into another loop: the two were joined instead.
                 queue_.push(e);
                 continue;
             }
             // Triggered by the shape alone: the size term marks wide quads, not a missing handle, and
             // searching at each of them took the quality preset's fill-up from 0.1 s to 7.9 s at 1.4M points.
-            if ((unsupported || shape > options_.bridge_trigger) && bridges_ &&
+            if ((unsupported || shape > options_.bridge_trigger) && bridges_ && level >= kStrict &&
                 stats_.quads_added >= next_bridge_search_) {
                 // Out of well-formed, data-supported quads: a handle (or a second loop) may be missing.
                 // Merging two loops adds a handle: only where the data leave no supported quad.
@@ -392,6 +431,7 @@ private:
             open_grid_.erase(h);
             open_grid_.erase(r);
         }
+        if (!out_of_.empty()) out_of_[size_t(p1)] = out_of_[size_t(p2)] = -1;
         --on_boundary_[size_t(p1)];
         --on_boundary_[size_t(p2)];
         loop_size_[size_t(loop_[size_t(l)])] -= 2;
@@ -565,6 +605,7 @@ private:
         const int32_t l1 = loop_[size_t(h1)], l2 = loop_[size_t(h2)];
         if (l1 == l2) {  // split: h1's cycle becomes a new loop
             const int32_t fresh = int32_t(loop_size_.size());
+            if (!loop_piece_.empty()) loop_piece_.push_back(loop_piece_[size_t(l1)]);
             int64_t n = 0;
             int32_t h = h1;
             do {
@@ -579,6 +620,8 @@ private:
             ++stats_.bridges_split;
         } else {  // merge: one loop through both
             const int64_t n = loop_size_[size_t(l1)] + loop_size_[size_t(l2)];
+            const bool two_pieces = !loop_piece_.empty() && piece(l1) != piece(l2);
+            if (two_pieces) piece_root_[size_t(piece(l2))] = piece(l1);
             int32_t h = h1;
             do {
                 loop_[size_t(h)] = l1;
@@ -587,10 +630,12 @@ private:
             loop_size_[size_t(l1)] = n;
             loop_start_[size_t(l1)] = h1;
             loop_size_[size_t(l2)] = 0;
-            ++stats_.bridges_merged;
+            ++(two_pieces ? stats_.pieces_joined : stats_.bridges_merged);
         }
-        open_grid_.insert(mid(h1), h1);
-        open_grid_.insert(mid(h2), h2);
+        if (bridges_) {
+            open_grid_.insert(mid(h1), h1);
+            open_grid_.insert(mid(h2), h2);
+        }
         for (int32_t e : {h1, h2}) {
             if (!alive_[size_t(e)] || loop_size_[size_t(loop_[size_t(e)])] != 4) continue;
             close_loop(e);
@@ -600,6 +645,82 @@ private:
             ++stamp_[size_t(e)];
             push(e, level);
         }
+    }
+
+    // Leaves a and b have a common neighbour (adjacency).
+    bool two_steps(int32_t a, int32_t b) const {
+        const LeafAdjacency& adj = *options_.adjacency;
+        if (size_t(a) >= adj.graph.size()) return false;
+        for (const int32_t* t = adj.graph.begin(size_t(a)); t != adj.graph.end(size_t(a)); ++t)
+            if (adj.adjacent(*t, b)) return true;
+        return false;
+    }
+
+    // The piece (root) of loop l, after the joins so far.
+    int32_t piece(int32_t l) const {
+        int32_t p = loop_piece_[size_t(l)];
+        while (piece_root_[size_t(p)] != p) p = piece_root_[size_t(p)];
+        return p;
+    }
+
+    // Cost of the bridge b a d c over open half-edges h1 = a->b and h2 = c->d along the surface
+    // (a-d and c-b adjacent leaves), or a negative value when it is not allowed.
+    double surface_bridge_cost(int32_t h1, int32_t h2) const {
+        const int32_t a = from_[size_t(h1)], b = to(h1), c = from_[size_t(h2)], d = to(h2);
+        if (a == b || a == c || a == d || b == c || b == d || c == d) return -1.0;
+        for (int32_t v : {a, b, c, d})
+            if (on_boundary_[size_t(v)] != 1) return -1.0;
+        const int32_t l1 = loop_[size_t(h1)], l2 = loop_[size_t(h2)];
+        if (l1 == l2 && (colour_[size_t(h1)] != colour_[size_t(h2)] || within_three(h1, h2))) return -1.0;
+        if (l1 != l2 && piece(l1) == piece(l2) && !merges_left()) return -1.0;  // a handle the data do not show
+        if (!options_.adjacency->adjacent(b, c)) return -1.0;
+        if (edges_.count(edge_key(a, d)) || edges_.count(edge_key(c, b))) return -1.0;
+        const Vec3 &pa = pos(a), &pb = pos(b), &pc = pos(c), &pd = pos(d);
+        const Vec3 e1 = pb - pa, e2 = pd - pc;
+        const double l1n = e1.norm(), l2n = e2.norm();
+        if (!(l1n > 0.0) || !(l2n > 0.0) || !(e1.dot(e2) < 0.0)) return -1.0;  // must run opposite
+        const Vec3 n = (pd - pb).cross(pc - pa);
+        if (!(n.dot(face_normal(face_[size_t(h1)])) > 0.0) || !(n.dot(face_normal(face_[size_t(h2)])) > 0.0))
+            return -1.0;  // twisted against the faces it continues
+        return ((pa - pd).norm() + (pb - pc).norm()) / (l1n + l2n) + fillup_objective(pb, pa, pd, pc, options_);
+    }
+
+    // Where no quad along the surface is left: the best bridge along it (joins of two pieces
+    // first, then splits and handles), if any. Needs loops of even length (their two-colouring).
+    bool add_surface_bridge(int level) {
+        if (!options_.adjacency || !even_loops_ || open_ < 8) return false;
+        double best = std::numeric_limits<double>::infinity();
+        int32_t best1 = -1, best2 = -1;
+        for (size_t loop = 0; loop < loop_size_.size(); ++loop) {
+            if (loop_size_[loop] <= 0) continue;
+            int32_t h1 = loop_start_[loop];
+            do {
+                const int32_t a = from_[size_t(h1)];
+                if (size_t(a) >= options_.adjacency->graph.size()) {  // a fallback's centre: no leaf
+                    h1 = next_[size_t(h1)];
+                    continue;
+                }
+                for (const int32_t* t = options_.adjacency->graph.begin(size_t(a)); t != options_.adjacency->graph.end(size_t(a)); ++t) {
+                    const int32_t out = out_of_[size_t(*t)];  // d's outgoing open half-edge: h2 = c->d precedes it
+                    if (out < 0 || !alive_[size_t(out)]) continue;
+                    const int32_t h2 = prev_[size_t(out)];
+                    double cost = surface_bridge_cost(h1, h2);
+                    if (cost < 0.0) continue;
+                    if (loop_[size_t(h1)] != loop_[size_t(h2)] && piece(loop_[size_t(h1)]) != piece(loop_[size_t(h2)]))
+                        cost -= 1e6;  // joins of pieces before anything else
+                    const int32_t lo = std::min(h1, h2), hi = std::max(h1, h2);
+                    if (cost < best || (cost == best && (lo < best1 || (lo == best1 && hi < best2)))) {
+                        best = cost;
+                        best1 = h1;
+                        best2 = h2;
+                    }
+                }
+                h1 = next_[size_t(h1)];
+            } while (h1 != loop_start_[loop]);
+        }
+        if (best1 < 0) return false;
+        add_bridge(best1, best2, level);
+        return true;
     }
 
     int32_t add_quad(const Quad& q) {
@@ -620,6 +741,7 @@ private:
         for (int32_t h : hs) {
             alive_[size_t(h)] = 0;
             if (bridges_) open_grid_.erase(h);
+            if (!out_of_.empty() && out_of_[size_t(from_[size_t(h)])] == h) out_of_[size_t(from_[size_t(h)])] = -1;
             --on_boundary_[size_t(from_[size_t(h)])];
         }
         loop_size_[size_t(loop_[size_t(hs[0])])] = 0;
@@ -654,6 +776,7 @@ private:
         mesh_.vertices.push_back(centre / double(n));
         const int32_t c = int32_t(mesh_.vertices.size() - 1);
         on_boundary_.push_back(0);
+        if (!out_of_.empty()) out_of_.push_back(-1);
         if (!spacing_.empty()) {
             double h = 0.0;
             for (int32_t e : hs) h += spacing_[size_t(from_[size_t(e)])];
@@ -688,6 +811,8 @@ private:
     mutable std::vector<double> knn_d2_;
     mutable std::vector<int32_t> near_open_, near_faces_;  // scratch of the bridge searches
     std::vector<uint8_t> colour_;           // alternating along each loop: a split needs an even gap
+    std::vector<int32_t> loop_piece_, piece_root_;  // with adjacency: each loop's piece, and the pieces' joins
+    std::vector<int32_t> out_of_;           // with adjacency: the open half-edge leaving each vertex (-1: none)
     bool even_loops_ = true, bridges_ = false;
     mutable CellGrid open_grid_, face_grid_;  // open half-edges' midpoints, faces' centres (bridges)
     std::vector<Vec3f> thinned_;            // the samples' strided subset, when there are many

@@ -17,6 +17,8 @@
 
 namespace scanquad {
 
+struct LeafAdjacency;
+
 struct FillUpOptions {
     double weight_phi = 0.5;    //!< lambda_phi of equation 5 (edge-length ratio term)
     double weight_theta = 0.5;  //!< lambda_theta of equation 5 (opposite-edge angle term); sum 1
@@ -54,6 +56,12 @@ struct FillUpOptions {
     //! replaced by a bridge of its edges with that loop (a merge), when one is allowed (0: off).
     double bridge_meet = 0.0;
     int samples_per_vertex = 16;  //!< the support tests index at most this many samples per mesh vertex
+    //! Closes along the surface (issue 23): first only quads whose new edge joins adjacent leaves
+    //! (surface_graph.h; vertex i of the mesh is leaf vertex i) and that face as the faces they
+    //! close on; where none is left, bridges whose two new edges join adjacent leaves (a bridge
+    //! between loops of two pieces of the interconnection's forest joins them and adds no handle);
+    //! only then the levels above. Must outlive the call.
+    const LeafAdjacency* adjacency = nullptr;
 };
 
 //! Equation 6 for the quad p0 p1 p2 p3 closed by the new edge p3-p0: 4 * | |eN| / perimeter - 1/4 |.
@@ -73,12 +81,15 @@ struct FillUpStats {
     int64_t split_vertices = 0; //!< loops finished by the fallback (one new vertex each)
     int64_t unsupported = 0;    //!< quads added whose surface lies far from every sample
     int64_t bridges_split = 0;  //!< bridges that split one loop in two
-    int64_t bridges_merged = 0; //!< bridges that merged two loops (each adds one handle)
+    int64_t bridges_merged = 0; //!< bridges that merged two loops of one piece (each adds one handle)
+    int64_t pieces_joined = 0;  //!< bridges that merged loops of two pieces (no handle)
+    int64_t surface_relaxed = 0;  //!< with adjacency: quads placed by the levels above it (their new edge not along the surface)
 };
 
 //! Closes every loop of `loops` (open half-edges of mesh.quads, in face orientation): appends
 //! quads, and in the fallback one vertex per loop, to `mesh`. Afterwards the mesh is closed; its
-//! genus is that of the input plus stats.bridges_merged. Throws InvalidInput when the data term or
+//! genus is that of the input plus stats.bridges_merged, and its pieces (connected components)
+//! those of the input less stats.pieces_joined. Throws InvalidInput when the data term or
 //! the bridges are asked for without samples.
 FillUpStats fill_up(Mesh& mesh, const std::vector<BoundaryLoop>& loops, const FillUpOptions& options,
                     Progress* progress = nullptr);

@@ -1,6 +1,8 @@
 #include "interconnect.h"
 
+#include "exceptions.h"
 #include "knn.h"
+#include "surface_graph.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -227,6 +229,235 @@ private:
     size_t joined_ = 0;
 };
 
+// A join that reverses a piece costs this much more (in units of the new edges' length, which
+// are far smaller): every join without a reversal comes first.
+constexpr double kFlipCost = 1e6;
+
+// The interconnection along the leaf adjacency: each node's tile sets form a forest of disks,
+// joined where their samples meet. Every vertex lies on exactly one loop, once.
+class ForestConnector {
+public:
+    ForestConnector(const KdTree& tree, const std::vector<Vec3>& vertices, std::vector<Quad>& quads,
+                    const LeafAdjacency& adjacency, Progress* progress)
+        : tree_(tree), v_(vertices), quads_(quads), adj_(adjacency), progress_(progress) {
+        piece_of_.assign(vertices.size(), -1);
+        index_of_.assign(vertices.size(), -1);
+        tile_of_node_.assign(tree.nodes.size(), -1);
+        for (size_t t = 0; t < tree.tile_nodes.size(); ++t) tile_of_node_[size_t(tree.tile_nodes[t])] = int32_t(t);
+        for (const Quad& q : quads) add_face_normal(q);
+    }
+
+    //! The forest of the whole tree: its loops.
+    std::vector<BoundaryLoop> run() {
+        std::vector<int32_t> roots = connect(0);
+        // Pieces left apart: joined where their leaves are two steps apart along the surface.
+        relaxed_ = true;
+        std::vector<uint8_t> side(roots.size(), 2);
+        join_all(roots, side);
+        std::vector<BoundaryLoop> out;
+        out.reserve(roots.size());
+        for (int32_t p : roots) out.push_back(std::move(loops_[size_t(p)]));
+        return out;
+    }
+
+private:
+    struct Join {
+        double cost = std::numeric_limits<double>::infinity();
+        int32_t p = -1, q = -1;  // pieces
+        size_t i = 0, j = 0;     // their open half-edges a->b (loop p) and c->d (loop q)
+        bool flip = false;       // q is reversed first (its half-edge becomes d->c)
+    };
+
+    void add_face_normal(const Quad& q) {
+        const Vec3 n = (v_[size_t(q[2])] - v_[size_t(q[0])]).cross(v_[size_t(q[3])] - v_[size_t(q[1])]);
+        const double len = n.norm();
+        normal_.push_back(len > 0.0 ? Vec3(n / len) : Vec3::Zero());
+    }
+
+    int32_t new_piece(BoundaryLoop loop, std::vector<int32_t> faces) {
+        const int32_t p = int32_t(loops_.size());
+        for (size_t k = 0; k < loop.size(); ++k) {
+            piece_of_[size_t(loop[k].from)] = p;
+            index_of_[size_t(loop[k].from)] = int32_t(k);
+        }
+        loops_.push_back(std::move(loop));
+        faces_.push_back(std::move(faces));
+        return p;
+    }
+
+    // Pieces of node `id`'s subtree (indices into loops_).
+    std::vector<int32_t> connect(int32_t id) {
+        const KdNode& node = tree_.nodes[size_t(id)];
+        if (node.tiles == 1) {
+            const int32_t t = tile_of_node_[size_t(id)];
+            const Quad& q = quads_[size_t(t)];
+            return {new_piece({{q[0], t}, {q[1], t}, {q[2], t}, {q[3], t}}, {t})};
+        }
+        std::vector<int32_t> a = connect(node.child[0]);
+        const std::vector<int32_t> b = connect(node.child[1]);
+        // Pairs across the split, and any pair with a piece joined here, are tried; pieces of one
+        // side were tried below. Best join first, until none is left.
+        std::vector<uint8_t> side(a.size(), 0);
+        for (int32_t p : b) {
+            a.push_back(p);
+            side.push_back(1);
+        }
+        join_all(a, side);
+        return a;
+    }
+
+    // Joins the pieces `a` (side: 0 and 1 for the two children, 2 for a piece joined here) while
+    // any pair may be joined.
+    void join_all(std::vector<int32_t>& a, std::vector<uint8_t>& side) {
+        for (;;) {
+            Join best;
+            for (size_t x = 0; x < a.size(); ++x)
+                for (size_t y = x + 1; y < a.size(); ++y)
+                    if (side[x] != side[y] || side[x] == 2) best_join(a[x], a[y], best);
+            if (best.p < 0) break;
+            const int32_t merged = join(best);
+            size_t keep = 0;
+            for (size_t x = 0; x < a.size(); ++x)
+                if (a[x] != best.p && a[x] != best.q) {
+                    a[keep] = a[x];
+                    side[keep++] = side[x];
+                }
+            a.resize(keep);
+            side.resize(keep);
+            a.push_back(merged);
+            side.push_back(2);
+            ++joined_;
+            if (progress_) progress_->update(double(joined_) / double(std::max<size_t>(1, tree_.tile_nodes.size() - 1)));
+        }
+    }
+
+    // Adjacent leaves, or, once relaxed_, leaves with a common neighbour.
+    bool near(int32_t u, int32_t v) const {
+        if (adj_.adjacent(u, v)) return true;
+        if (!relaxed_) return false;
+        for (const int32_t* t = adj_.graph.begin(size_t(u)); t != adj_.graph.end(size_t(u)); ++t)
+            if (adj_.adjacent(*t, v)) return true;
+        return false;
+    }
+
+    // The best connector between pieces p and q: open half-edges a->b of the larger and c->d of the
+    // smaller with a-d and c-b adjacent leaves, the quad b a d c facing as both faces do; shortest
+    // new edges. The tiles' orientation comes from the samples and can be wrong on a part thinner
+    // than the sampling resolves: where no such connector exists, the smaller piece reversed
+    // (its half-edge d->c, new edges a-c and d-b) is tried, after every join without a reversal.
+    void best_join(int32_t p, int32_t q, Join& best) const {
+        if (loops_[size_t(p)].size() > loops_[size_t(q)].size()) std::swap(p, q);
+        const BoundaryLoop& small = loops_[size_t(p)];
+        const BoundaryLoop& large = loops_[size_t(q)];
+        for (int flip = 0; flip < 2; ++flip) {
+            for (size_t j = 0; j < small.size(); ++j) {
+                int32_t c = small[j].from, d = small[(j + 1) % small.size()].from;
+                if (flip) std::swap(c, d);  // reversed, the half-edge runs d -> c: renamed c -> d
+                const double face_side = flip ? -1.0 : 1.0;
+                for (const int32_t a : candidates(d, q)) {
+                    const size_t i = size_t(index_of_[size_t(a)]);
+                    const int32_t b = large[(i + 1) % large.size()].from;
+                    if (!near(b, c)) continue;
+                    const Vec3 &pa = v_[size_t(a)], &pb = v_[size_t(b)], &pc = v_[size_t(c)], &pd = v_[size_t(d)];
+                    // The quad b a d c must not twist against the faces it continues.
+                    const Vec3 n = (pd - pb).cross(pc - pa);
+                    if (!(n.dot(normal_[size_t(large[i].face)]) > 0.0) ||
+                        !(face_side * n.dot(normal_[size_t(small[j].face)]) > 0.0))
+                        continue;
+                    const double cost = (pa - pd).norm() + (pc - pb).norm() + (flip ? kFlipCost : 0.0);
+                    const int32_t lo = std::min(p, q), hi = std::max(p, q);
+                    if (cost < best.cost || (cost == best.cost && (lo < std::min(best.p, best.q) ||
+                                                                   (lo == std::min(best.p, best.q) && hi < std::max(best.p, best.q))))) {
+                        best.cost = cost;
+                        best.p = q;  // a->b in p's loop of the Join, c->d in q's
+                        best.q = p;
+                        best.i = i;
+                        best.j = j;
+                        best.flip = flip;
+                    }
+                }
+            }
+            if (best.p >= 0 && !best.flip) return;
+        }
+    }
+
+    // The vertices of piece q near d (adjacent; once relaxed_, also two steps away), ascending.
+    std::vector<int32_t> candidates(int32_t d, int32_t q) const {
+        std::vector<int32_t> out;
+        for (const int32_t* t = adj_.graph.begin(size_t(d)); t != adj_.graph.end(size_t(d)); ++t) {
+            if (piece_of_[size_t(*t)] == q) out.push_back(*t);
+            if (!relaxed_) continue;
+            for (const int32_t* u = adj_.graph.begin(size_t(*t)); u != adj_.graph.end(size_t(*t)); ++u)
+                if (piece_of_[size_t(*u)] == q) out.push_back(*u);
+        }
+        std::sort(out.begin(), out.end());
+        out.erase(std::unique(out.begin(), out.end()), out.end());
+        return out;
+    }
+
+    // Reverses piece p: its faces (corners 1 and 3 swapped) and its loop.
+    void reverse_piece(int32_t p) {
+        for (int32_t f : faces_[size_t(p)]) {
+            std::swap(quads_[size_t(f)][1], quads_[size_t(f)][3]);
+            normal_[size_t(f)] = -normal_[size_t(f)];
+        }
+        BoundaryLoop& loop = loops_[size_t(p)];
+        const size_t n = loop.size();
+        BoundaryLoop r(n);
+        for (size_t k = 0; k < n; ++k) r[k] = {loop[(n - k) % n].from, loop[(n - k - 1) % n].face};
+        loop = std::move(r);
+        for (size_t k = 0; k < n; ++k) index_of_[size_t(loop[k].from)] = int32_t(k);
+        ++reversed_;
+    }
+
+    int32_t join(const Join& join) {
+        Join j = join;
+        if (j.flip) {  // half-edge j of q ran c -> d; reversed, d -> c sits at nb - 1 - j
+            reverse_piece(j.q);
+            j.j = loops_[size_t(j.q)].size() - 1 - j.j;
+        }
+        BoundaryLoop& a = loops_[size_t(j.p)];
+        BoundaryLoop& b = loops_[size_t(j.q)];
+        const size_t na = a.size(), nb = b.size();
+        const int32_t va = a[j.i].from, vb = a[(j.i + 1) % na].from;
+        const int32_t vc = b[j.j].from, vd = b[(j.j + 1) % nb].from;
+        const int32_t face = int32_t(quads_.size());
+        const Quad quad{vb, va, vd, vc};  // b->a and d->c run against the sets' open half-edges
+        quads_.push_back(quad);
+        add_face_normal(quad);
+        BoundaryLoop out;
+        out.reserve(na + nb);
+        for (size_t k = 1; k < na; ++k) out.push_back(a[(j.i + k) % na]);
+        out.push_back({va, face});
+        for (size_t k = 1; k < nb; ++k) out.push_back(b[(j.j + k) % nb]);
+        out.push_back({vc, face});
+        BoundaryLoop().swap(a);
+        BoundaryLoop().swap(b);
+        std::vector<int32_t> faces = std::move(faces_[size_t(j.p)]);
+        faces.insert(faces.end(), faces_[size_t(j.q)].begin(), faces_[size_t(j.q)].end());
+        faces.push_back(face);
+        std::vector<int32_t>().swap(faces_[size_t(j.q)]);
+        return new_piece(std::move(out), std::move(faces));
+    }
+
+    const KdTree& tree_;
+    const std::vector<Vec3>& v_;
+    std::vector<Quad>& quads_;
+    const LeafAdjacency& adj_;
+    Progress* progress_;
+    std::vector<BoundaryLoop> loops_;       // by piece; emptied when joined
+    std::vector<std::vector<int32_t>> faces_;  // by piece: its quads
+    std::vector<int32_t> piece_of_, index_of_;  // each vertex's piece and place on its loop
+    std::vector<Vec3> normal_;              // unit normal of each quad
+    std::vector<int32_t> tile_of_node_;
+    size_t joined_ = 0;
+    int64_t reversed_ = 0;
+    bool relaxed_ = false;  // at the root, after the joins along adjacent leaves
+
+public:
+    int64_t reversed() const { return reversed_; }
+};
+
 }  // namespace
 
 InterconnectResult interconnect(const KdTree& tree, const std::vector<Vec3>& vertices, std::vector<Quad> tiles,
@@ -234,8 +465,21 @@ InterconnectResult interconnect(const KdTree& tree, const std::vector<Vec3>& ver
     InterconnectResult result;
     result.quads = std::move(tiles);
     result.quads.reserve(2 * result.quads.size());
+    if (options.adjacency) {
+        if (!options.keep_orientation)
+            throw InvalidInput("interconnect: the leaf adjacency needs consistently oriented tiles (keep_orientation)");
+        ForestConnector forest(tree, vertices, result.quads, *options.adjacency, progress);
+        result.loops = forest.run();
+        result.relaxed = forest.reversed();
+        double total = 0.0;
+        for (size_t t = 0; t < tree.tile_nodes.size(); ++t)
+            for (int k = 0; k < 4; ++k)
+                total += (vertices[size_t(result.quads[t][size_t(k)])] - vertices[size_t(result.quads[t][size_t((k + 1) % 4)])]).norm();
+        result.mean_edge_length = tree.tile_nodes.empty() ? 0.0 : total / double(4 * tree.tile_nodes.size());
+        return result;
+    }
     Connector connector(tree, vertices, result.quads, options, progress);
-    result.loop = connector.connect(0);
+    result.loops.push_back(connector.connect(0));
     connector.apply_flips();
     result.mean_edge_length = connector.mean_edge_length();
     result.relaxed = connector.relaxed();

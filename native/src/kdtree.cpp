@@ -2,6 +2,7 @@
 
 #include "exceptions.h"
 #include "principal_axes.h"
+#include "surface_graph.h"
 
 #include <algorithm>
 #include <atomic>
@@ -92,7 +93,7 @@ Eigen::Matrix3d frame_of(const KdTree& tree, int32_t id) {
 
 Vec3 split_direction(const KdTree& tree, int32_t id) {
     const int axis = tree.nodes[size_t(id)].axis;
-    return axis < 0 ? Vec3::Zero() : Vec3(frame_of(tree, id).col(axis));
+    return axis < 0 || axis == kPieceSplit ? Vec3::Zero() : Vec3(frame_of(tree, id).col(axis));
 }
 
 namespace {
@@ -101,6 +102,10 @@ namespace {
 constexpr int kMaxAlignDepth = 16;
 // Below this many samples a node keeps its parent's axes (too few for a robust estimate).
 constexpr int64_t kMinAlignSamples = 16;
+
+// Pieces this share of a node's tiles' worth of samples or larger get tiles of their own; smaller
+// ones (crumbs of a surface that mostly lies outside the cell) stay with the largest piece.
+constexpr double kPieceTiles = 0.25;
 
 // Thrown in a thread when another thread failed; the failure itself is in Shared::error.
 struct Stopped {};
@@ -143,6 +148,7 @@ struct Builder {
     const SampledNormals* normals = nullptr;  //!< adaptive with feature axes: the cloud's normals
     int align_depth = 0;                   //!< effective re-estimation depth (adaptive)
     std::vector<Eigen::Matrix3d> slots;    //!< frame slots, by heap number - 1 (adaptive)
+    std::vector<int32_t> position;         //!< with a graph: where each graph point is now (tree.order's inverse)
 
     void report() {
         if (progress) progress->update(double(shared.done.load()) / double(points.size()));
@@ -172,34 +178,150 @@ struct Builder {
         return (sq - sum.cwiseProduct(sum) / n).cwiseMax(0.0);
     }
 
+    // Reorders points[b, e) (and, with a graph, tree.order alike) so that the first m - b are those
+    // of smallest key, as std::nth_element does.
+    template <typename Key>
+    void select(int64_t b, int64_t m, int64_t e, const Key& key) {
+        if (!options.graph) {
+            std::nth_element(points.begin() + b, points.begin() + m, points.begin() + e,
+                             [&key](const Vec3f& p, const Vec3f& q) { return key(p) < key(q); });
+            return;
+        }
+        const size_t n = size_t(e - b);
+        std::vector<float> k(n);
+        std::vector<int32_t> perm(n);
+        for (size_t i = 0; i < n; ++i) {
+            k[i] = key(points[size_t(b) + i]);
+            perm[i] = int32_t(i);
+        }
+        std::nth_element(perm.begin(), perm.begin() + (m - b), perm.end(), [&k](int32_t x, int32_t y) {
+            return k[size_t(x)] != k[size_t(y)] ? k[size_t(x)] < k[size_t(y)] : x < y;
+        });
+        apply(b, perm);
+    }
+
+    // points[b + i] and tree.order[b + i] become those at b + perm[i]; `position` follows.
+    void apply(int64_t b, const std::vector<int32_t>& perm) {
+        const size_t n = perm.size();
+        std::vector<Vec3f> p(n);
+        std::vector<int32_t> o(n);
+        for (size_t i = 0; i < n; ++i) {
+            p[i] = points[size_t(b + perm[i])];
+            o[i] = tree.order[size_t(b + perm[i])];
+        }
+        for (size_t i = 0; i < n; ++i) {
+            points[size_t(b) + i] = p[i];
+            tree.order[size_t(b) + i] = o[i];
+            position[size_t(o[i])] = int32_t(b + int64_t(i));
+        }
+    }
+
+    // The pieces of points[b, e): each point's label (0.., by first point) in `label`, through the
+    // graph's links that stay inside the range; returns their sizes.
+    std::vector<int64_t> pieces(int64_t b, int64_t e, std::vector<int32_t>& label) const {
+        const size_t n = size_t(e - b);
+        label.assign(n, -1);
+        std::vector<int64_t> sizes;
+        std::vector<int32_t> stack;
+        for (size_t s = 0; s < n; ++s) {
+            if (label[s] >= 0) continue;
+            const int32_t c = int32_t(sizes.size());
+            sizes.push_back(0);
+            label[s] = c;
+            stack.assign(1, int32_t(s));
+            while (!stack.empty()) {
+                const size_t i = size_t(stack.back());
+                stack.pop_back();
+                ++sizes[size_t(c)];
+                const size_t id = size_t(tree.order[size_t(b) + i]);
+                for (const int32_t* t = options.graph->begin(id); t != options.graph->end(id); ++t) {
+                    const int64_t q = position[size_t(*t)];
+                    if (q < b || q >= e || label[size_t(q - b)] >= 0) continue;
+                    label[size_t(q - b)] = c;
+                    stack.push_back(int32_t(q - b));
+                }
+            }
+        }
+        return sizes;
+    }
+
+    // With a graph: when points[b, e) hold two or more pieces of at least `least` samples, moves
+    // the largest (with the pieces smaller than `least`) to the front and returns its size;
+    // otherwise 0 (one piece: split by a plane).
+    int64_t largest_piece_first(int64_t b, int64_t e, double least) {
+        if (!options.graph) return 0;
+        std::vector<int32_t> label;
+        const std::vector<int64_t> sizes = pieces(b, e, label);
+        if (sizes.size() < 2) return 0;
+        size_t largest = 0, significant = 0;
+        for (size_t c = 0; c < sizes.size(); ++c) {
+            if (sizes[c] > sizes[largest]) largest = c;
+            significant += double(sizes[c]) >= least;
+        }
+        if (significant < 2) return 0;
+        std::vector<uint8_t> front(sizes.size());
+        int64_t count = 0;
+        for (size_t c = 0; c < sizes.size(); ++c) {
+            front[c] = c == largest || double(sizes[c]) < least;
+            if (front[c]) count += sizes[c];
+        }
+        std::vector<int32_t> perm;
+        perm.reserve(label.size());
+        for (int pass = 1; pass >= 0; --pass)
+            for (size_t i = 0; i < label.size(); ++i)
+                if (front[size_t(label[i])] == pass) perm.push_back(int32_t(i));
+        apply(b, perm);
+        return count;
+    }
+
+    // The largest piece of points[b, e) first; returns its size (e - b without a graph).
+    int64_t largest_first(int64_t b, int64_t e) {
+        if (!options.graph) return e - b;
+        std::vector<int32_t> label;
+        const std::vector<int64_t> sizes = pieces(b, e, label);
+        if (sizes.size() < 2) return e - b;
+        const size_t largest = size_t(std::max_element(sizes.begin(), sizes.end()) - sizes.begin());
+        std::vector<int32_t> perm;
+        perm.reserve(label.size());
+        for (int pass = 1; pass >= 0; --pass)
+            for (size_t i = 0; i < label.size(); ++i)
+                if ((size_t(label[i]) == largest) == bool(pass)) perm.push_back(int32_t(i));
+        apply(b, perm);
+        return sizes[largest];
+    }
+
+    // Splits `id` by piece: children c0 and c0 + 1 hold the first `left_count` samples and the rest.
+    void split_at(int32_t id, int64_t left_count, int axis, int32_t c0, int32_t left_tiles, int32_t right_tiles) {
+        const int64_t b = tree.nodes[size_t(id)].begin, e = tree.nodes[size_t(id)].end;
+        fill(c0, b, b + left_count, id, left_tiles);
+        fill(c0 + 1, b + left_count, e, id, right_tiles);
+        KdNode& node = tree.nodes[size_t(id)];
+        node.axis = int8_t(axis);
+        node.child[0] = c0;
+        node.child[1] = c0 + 1;
+    }
+
     // Splits `id` into children c0 and c0 + 1 holding `left_count` and the rest of its samples.
     // `cov`: the node's covariance when already known (adaptive mode only).
+    // With `used` >= 0, only the first `used` samples take part (the rest stay last, in child 1).
     void split(int32_t id, int64_t left_count, int exclude_axis, int32_t c0, int32_t left_tiles, int32_t right_tiles,
-               const Eigen::Matrix3d* cov = nullptr) {
-        const int64_t b = tree.nodes[size_t(id)].begin, e = tree.nodes[size_t(id)].end;
+               const Eigen::Matrix3d* cov = nullptr, int64_t used = -1) {
+        const int64_t b = tree.nodes[size_t(id)].begin;
+        const int64_t e = used >= 0 ? b + used : tree.nodes[size_t(id)].end;
         const int64_t m = b + left_count;
         const int32_t frame = tree.nodes[size_t(id)].frame;
         int axis;
         if (frame < 0) {
             axis = largest_variance_axis(points, b, e, exclude_axis);
-            std::nth_element(points.begin() + b, points.begin() + m, points.begin() + e,
-                             [axis](const Vec3f& p, const Vec3f& q) { return p[axis] < q[axis]; });
+            select(b, m, e, [axis](const Vec3f& p) { return p[axis]; });
         } else {
             const Eigen::Matrix3d& R = slots[size_t(frame)];
             axis = cov ? frame_axis(*cov, R, exclude_axis) : frame_axis(frame_variances(b, e, R), exclude_axis);
             const Vec3f u = R.col(axis).cast<float>();
             const float ux = u.x(), uy = u.y(), uz = u.z();
-            std::nth_element(points.begin() + b, points.begin() + m, points.begin() + e,
-                             [ux, uy, uz](const Vec3f& p, const Vec3f& q) {
-                                 return p.x() * ux + p.y() * uy + p.z() * uz < q.x() * ux + q.y() * uy + q.z() * uz;
-                             });
+            select(b, m, e, [ux, uy, uz](const Vec3f& p) { return p.x() * ux + p.y() * uy + p.z() * uz; });
         }
-        fill(c0, b, m, id, left_tiles);
-        fill(c0 + 1, m, e, id, right_tiles);
-        KdNode& node = tree.nodes[size_t(id)];
-        node.axis = int8_t(axis);
-        node.child[0] = c0;
-        node.child[1] = c0 + 1;
+        split_at(id, left_count, axis, c0, left_tiles, right_tiles);
     }
 
     // Adaptive mode: the root always, and nodes down to align_depth when their inherited axes
@@ -242,9 +364,22 @@ struct Builder {
         const KdNode node = tree.nodes[size_t(t.id)];
         const int64_t n = node.end - node.begin;
         if (node.tiles > 1) {
-            const int32_t left = node.tiles / 2, right = node.tiles - left;
-            // Quantile split: each child keeps its share of the samples (at least 4 per tile).
-            split(t.id, n * left / node.tiles, -1, t.first_child, left, right, known);
+            int32_t left = node.tiles / 2, right = node.tiles - left;
+            const int64_t piece = largest_piece_first(node.begin, node.end, kPieceTiles * double(n) / node.tiles);
+            // By piece: tiles in proportion to the samples, at least one (and 4 samples per tile) each.
+            const int64_t lo = std::max<int64_t>(1, node.tiles - (n - piece) / 4);
+            const int64_t hi = std::min<int64_t>(node.tiles - 1, piece / 4);
+            const int64_t share = piece > 0 && lo <= hi
+                ? std::min(hi, std::max(lo, int64_t(std::llround(double(node.tiles) * double(piece) / double(n)))))
+                : 0;
+            if (share >= 1 && share <= node.tiles - 1 && 4 * share <= piece && 4 * (node.tiles - share) <= n - piece) {
+                left = int32_t(share);
+                right = node.tiles - left;
+                split_at(t.id, piece, kPieceSplit, t.first_child, left, right);
+            } else {
+                // Quantile split: each child keeps its share of the samples (at least 4 per tile).
+                split(t.id, n * left / node.tiles, -1, t.first_child, left, right, known);
+            }
             // Child 0's descendants follow both children; child 1's follow child 0's 8 left - 2.
             const Task a{t.first_child, t.first_child + 2, t.tile, 2 * t.slot, t.depth + 1};
             const Task b{t.first_child + 1, t.first_child + 2 + (8 * left - 2), t.tile + left, 2 * t.slot + 1,
@@ -259,16 +394,27 @@ struct Builder {
         }
         // A tile node: its two children (level n-1) each split once more into two leaves, never
         // along the tile node's own axis when a second axis exists (section 3.4), in its frame.
+        // With a graph the tile lies on the node's largest piece: the other pieces' samples (crumbs
+        // of surfaces that mostly lie outside the cell) go last, into the last leaf, and are left
+        // out of its fit and adjacency (tree.leaf_samples).
         tree.tile_nodes[size_t(t.tile)] = t.id;
-        split(t.id, n / 2, -1, t.first_child, 0, 0, known);
+        const int64_t largest = largest_first(node.begin, node.end);
+        const int64_t used = largest >= 4 ? largest : n;
+        split(t.id, used / 2, -1, t.first_child, 0, 0, used == n ? known : nullptr, used);
         const int tile_axis = tree.nodes[size_t(t.id)].axis;
         for (int c = 0; c < 2; ++c) {
             const int32_t pair = t.first_child + c;
-            const int64_t pn = tree.nodes[size_t(pair)].end - tree.nodes[size_t(pair)].begin;
+            const int64_t pair_used = c == 0 ? used / 2 : used - used / 2;
             const int32_t leaf0 = t.first_child + 2 + 2 * c;
-            split(pair, pn / 2, tile_axis, leaf0, 0, 0);
-            tree.leaves[size_t(4 * t.tile + 2 * c)] = leaf0;
-            tree.leaves[size_t(4 * t.tile + 2 * c + 1)] = leaf0 + 1;
+            split(pair, pair_used / 2, tile_axis, leaf0, 0, 0, nullptr, pair_used);
+            for (int l = 0; l < 2; ++l) {
+                const size_t slot = size_t(4 * t.tile + 2 * c + l);
+                tree.leaves[slot] = leaf0 + l;
+                if (!options.graph) continue;
+                const KdNode& leaf = tree.nodes[size_t(leaf0 + l)];
+                const int64_t own = c == 1 && l == 1 ? pair_used - pair_used / 2 : leaf.end - leaf.begin;
+                tree.leaf_samples[slot] = largest_first(leaf.begin, leaf.begin + own);
+            }
         }
         shared.done.fetch_add(n, std::memory_order_relaxed);
         if (caller) report();
@@ -354,10 +500,18 @@ KdTree build_kdtree(std::vector<Vec3f>& points, int64_t tiles, const KdTreeOptio
     Shared shared;
     std::unique_ptr<SampledNormals> normals;
     if (options.adaptive && options.feature_ratio > 0.0) normals = std::make_unique<SampledNormals>(points);
-    Builder builder{points, tree, options, progress, shared, normals.get(), 0, {}};
+    Builder builder{points, tree, options, progress, shared, normals.get(), 0, {}, {}};
     if (options.adaptive) {
         builder.align_depth = std::min({options.align_depth, kMaxAlignDepth, tree_depth_above_tiles(tiles)});
         builder.slots.assign((size_t(1) << (builder.align_depth + 1)) - 1, Eigen::Matrix3d::Identity());
+    }
+    if (options.graph) {
+        if (options.graph->size() != points.size())
+            throw InvalidInput("build_kdtree: the sample graph must have one node per point");
+        tree.order.resize(points.size());
+        builder.position.resize(points.size());
+        for (size_t i = 0; i < points.size(); ++i) tree.order[i] = builder.position[i] = int32_t(i);
+        tree.leaf_samples.resize(tree.leaves.size());
     }
     KdNode& root = tree.nodes[0];
     root.begin = 0;

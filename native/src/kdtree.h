@@ -30,6 +30,14 @@
 // variance of the projections p . u, split at the quantile by nth_element on p . u; section 3.4's
 // rule holds in the tile node's frame (pair nodes share it).
 //
+// Pieces (issue 23). With a sample graph (surface_graph.h), a node whose samples fall into several
+// pieces of surface inside its cell (two ears, a leg and a tail, the two sheets of a thin part) is
+// split by piece instead of by a plane: its largest piece on one side, the rest on the other, the
+// tiles shared in proportion to the samples (at least one each); pieces below a quarter of a
+// tile's samples stay with the largest. A tile node's tile lies on its largest piece: the other
+// samples (crumbs of surfaces that mostly lie outside the cell) go last, into its last leaf, and
+// each leaf's vertex is fitted to its own largest piece alone (KdTree::leaf_samples).
+//
 // Threads. Node indices, tile and leaf slots depend only on tile counts (a node with t >= 1
 // tiles has 8t - 1 nodes in its subtree), so they are assigned up front and subtrees are built
 // in parallel with results identical to one thread, whatever the scheduling.
@@ -40,13 +48,18 @@
 
 namespace scanquad {
 
+struct SampleGraph;
+
+//! KdNode::axis of a node split by piece (not by a plane).
+constexpr int8_t kPieceSplit = 3;
+
 struct KdNode {
     int64_t begin = 0, end = 0;    //!< range of the node's samples in the reordered points
     int32_t child[2] = {-1, -1};   //!< -1 for leaves
     int32_t parent = -1;
     int32_t tiles = 0;             //!< tile nodes in the subtree: 1 for a tile node, 0 below it
     int8_t axis = -1;              //!< split axis, a column of the node's frame (0, 1, 2; world
-                                   //!< x, y, z when frame is -1); -1 for leaves
+                                   //!< x, y, z when frame is -1); kPieceSplit; -1 for leaves
     int32_t frame = -1;            //!< index into KdTree::frames; -1: the world axes
 };
 
@@ -58,6 +71,11 @@ struct KdTree {
     std::vector<Eigen::Matrix3d> frames;  //!< adaptive mode: each a rotation whose columns are a
                                           //!< node's split axes, in order of first use by node
                                           //!< index (frames[0] is the root's); empty otherwise
+    //! With a sample graph: order[p] is the graph index of the point now at p; empty otherwise.
+    std::vector<int32_t> order;
+    //! With a sample graph: #4T counts, the samples of each leaf's largest piece, which come first
+    //! in its range; empty otherwise (a leaf's samples are all its own).
+    std::vector<int64_t> leaf_samples;
 };
 
 struct KdTreeOptions {
@@ -68,12 +86,16 @@ struct KdTreeOptions {
     double feature_ratio = 4.0;     //!< normal-tensor eigenvalue ratio that makes a feature axis
                                     //!< (follow_feature_axes); 0: samples' covariance only
     int threads = 1;              //!< worker threads (the caller's included); 0: hardware concurrency
+    //! Splits nodes by piece of surface (see "Pieces" above): the symmetric graph over the points
+    //! in their order at the call. Must outlive the call.
+    const SampleGraph* graph = nullptr;
 };
 
 //! True when `id` is an alignment node: it has a frame that its parent does not share.
 bool is_alignment_node(const KdTree& tree, int32_t id);
 
-//! Unit split direction of the inner node `id` (its frame's column `axis`), in float64.
+//! Unit split direction of the inner node `id` (its frame's column `axis`), in float64; zero for
+//! a node split by piece.
 Vec3 split_direction(const KdTree& tree, int32_t id);
 
 //! Rotation whose columns are the axes of node `id`'s frame (identity for the world axes).

@@ -135,9 +135,11 @@ std::vector<Vec3> fit_leaves(const std::vector<Vec3f>& points, const KdTree& tre
             for (int64_t l = blk * kBlock; l < end; ++l) {
                 const int32_t id = tree.leaves[size_t(l)];
                 const KdNode& leaf = tree.nodes[size_t(id)];
+                // With pieces (kdtree.h), the leaf's largest piece alone: its crumbs are of another surface.
+                const int64_t n = tree.leaf_samples.empty() ? leaf.end - leaf.begin : tree.leaf_samples[size_t(l)];
                 const LeafVertex v = leaf.frame < 0
-                    ? leaf_vertex(points.data() + leaf.begin, leaf.end - leaf.begin)
-                    : leaf_vertex(points.data() + leaf.begin, leaf.end - leaf.begin, tree.frames[size_t(leaf.frame)]);
+                    ? leaf_vertex(points.data() + leaf.begin, n)
+                    : leaf_vertex(points.data() + leaf.begin, n, tree.frames[size_t(leaf.frame)]);
                 vertices[size_t(l)] = v.position;
                 my_fallbacks += v.plane_fallback;
                 my_clipped += v.clipped;

@@ -38,7 +38,8 @@ struct LeafFitStats {
     int64_t clipped = 0;
 };
 
-//! #4T vertices, one per leaf in tree.leaves order; each leaf's box in its frame (frame_of).
+//! #4T vertices, one per leaf in tree.leaves order; each leaf's box in its frame (frame_of). With
+//! tree.leaf_samples, each leaf's first leaf_samples samples only (its largest piece).
 std::vector<Vec3> fit_leaves(const std::vector<Vec3f>& points, const KdTree& tree, LeafFitStats& stats,
                              Progress* progress = nullptr);
 

@@ -14,6 +14,7 @@
 #include "singularity.h"
 #include "smoothing.h"
 #include "subdivision.h"
+#include "surface_graph.h"
 #include "tiles.h"
 #include "untangle.h"
 #include "vertex_faces.h"
@@ -58,6 +59,9 @@ constexpr double kCornerFloor = -0.3;
 // Faces at more than 70 degrees to the samples' normal count as a pleat's for its second pass (the
 // clean torus at 3000 faces, seed 7: the bad quads of a pleat that is not folded stand at 67 and 82 degrees).
 constexpr double kSteepCosine = 0.34;
+// surface_adjacency: the construction's samples at most (an even subsample beyond): the graph
+// stays finer than a 100k-point cloud's, and its cost bounded (issue 23: more points are never worse).
+constexpr size_t kSurfaceSamples = 400000;
 
 void check_options(const Options& o) {
     if (o.target_faces < 0) throw InvalidInput("target_faces must be positive (or 0 to use leaf_size)");
@@ -177,18 +181,33 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         tiles = std::min(report.points / 4, std::max(tiles, int64_t(std::ceil(double(tiles) * (1.0 + margin)))));
     }
 
+    // The construction's samples: all, or with surface_adjacency at most kSurfaceSamples of them.
+    std::vector<Vec3f> subsample;
+    if (options.surface_adjacency && local.points.size() > kSurfaceSamples)
+        subsample = even_subsample(local.points, kSurfaceSamples);
+    std::vector<Vec3f>& tree_points = subsample.empty() ? local.points : subsample;
+    SampleGraph graph;
+    if (options.surface_adjacency) {
+        clock.begin("surface_graph");
+        SampleGraphOptions go;
+        go.threads = options.threads;
+        graph = sample_graph(tree_points, go);
+        clock.end();
+    }
+
     clock.begin("kdtree");
     KdTreeOptions tree_options;
     tree_options.adaptive = options.adaptive;
     tree_options.align_depth = options.align_depth;
     tree_options.threads = options.threads;
-    const KdTree tree = build_kdtree(local.points, tiles, tree_options, &progress);
+    if (options.surface_adjacency) tree_options.graph = &graph;
+    const KdTree tree = build_kdtree(tree_points, tiles, tree_options, &progress);
     clock.end();
 
     clock.begin("leaf_fit");
     LeafFitStats fit_stats;
     Mesh mesh;
-    mesh.vertices = fit_leaves(local.points, tree, fit_stats, &progress, options.threads);
+    mesh.vertices = fit_leaves(tree_points, tree, fit_stats, &progress, options.threads);
     report.leaves = int64_t(mesh.vertices.size());
     report.tiles = tiles;
     report.leaf_plane_fallbacks = fit_stats.plane_fallbacks;
@@ -196,14 +215,18 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     clock.end();
 
     clock.begin("tiles");
-    std::vector<Quad> tile_quads = build_tiles(tree, mesh.vertices);
+    LeafAdjacency adjacency;
+    if (options.surface_adjacency) adjacency = leaf_adjacency(renumber(graph, tree.order), tree);
+    graph = SampleGraph();  // its memory is not needed past here
+    const LeafAdjacency* along = options.surface_adjacency ? &adjacency : nullptr;
+    std::vector<Quad> tile_quads = build_tiles(tree, mesh.vertices, along);
     if (options.rectify_iterations > 0) {
         std::vector<Eigen::Matrix3d> frames;  // adaptive: each tile's own axes (empty: world axes)
-        const std::vector<Eigen::AlignedBox3d> bounds = tile_frame_bounds(local.points, tree, frames);
+        const std::vector<Eigen::AlignedBox3d> bounds = tile_frame_bounds(tree_points, tree, frames);
         // Adaptive mode: the frames' boxes may be loose across thin parts (tiles.h); axis mode keeps
         // the paper's boxes alone.
         std::vector<PrincipalBox> principal;
-        if (options.adaptive) principal = tile_principal_boxes(local.points, tree);
+        if (options.adaptive) principal = tile_principal_boxes(tree_points, tree);
         rectify_tiles(mesh.vertices, tile_quads, options.rectify_iterations, &bounds, &frames,
                       principal.empty() ? nullptr : &principal, &progress);
     }
@@ -213,15 +236,17 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     clock.begin("orient_tiles");
     OrientationOptions orientation;
     orientation.threads = options.threads;
-    report.tiles_reversed = orient_tiles(local.points, tree, mesh.vertices, tile_quads, orientation);
+    report.tiles_reversed = orient_tiles(tree_points, tree, mesh.vertices, tile_quads, orientation);
     clock.end();
 
     clock.begin("interconnect");
     InterconnectOptions ic;
     ic.lambda = options.interconnect_lambda;
     ic.keep_orientation = true;
+    ic.adjacency = along;
     InterconnectResult joined = interconnect(tree, mesh.vertices, std::move(tile_quads), ic, &progress);
     report.interconnect_relaxed = joined.relaxed;
+    if (along) report.interconnect_pieces = int64_t(joined.loops.size());
     mesh.quads = std::move(joined.quads);
     clock.end();
 
@@ -233,9 +258,12 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     fo.weight_data = options.fill_weight_data;
     fo.bridges = options.fill_bridges;
     fo.max_merges = options.fill_max_merges;
-    if (fo.weight_data > 0.0 || fo.bridges) fo.samples = &local.points;
-    const FillUpStats fill = fill_up(mesh, {joined.loop}, fo, &progress);
+    if (fo.weight_data > 0.0 || fo.bridges) fo.samples = &tree_points;
+    fo.adjacency = along;
+    const FillUpStats fill = fill_up(mesh, joined.loops, fo, &progress);
     report.fillup_relaxed = fill.relaxed;
+    report.fillup_off_surface = fill.surface_relaxed;
+    report.fillup_pieces_joined = fill.pieces_joined;
     report.fillup_split_vertices = fill.split_vertices;
     report.fillup_unsupported = fill.unsupported;
     report.bridges_split = fill.bridges_split;
@@ -253,7 +281,7 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         options.smooth_iterations > 0 || (options.subdivision_levels > 0 && options.project_subdivision)) {
         clock.begin("sample_index");
         surface = std::make_unique<SampleSurface>(local.points);
-        bounds = sample_bounds(local.points, tree, mesh);
+        bounds = sample_bounds(tree_points, tree, mesh);
         clock.end();
     }
     // The samples' orientation depends on the samples only: computed once for the reduction, both

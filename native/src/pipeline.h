@@ -39,6 +39,11 @@ struct Options {
     double interconnect_lambda = 4.0;  //!< lambda of the lambda*m threshold (section 4.1)
     bool topology_auto = false;    //!< topology="auto": data-driven genus and components (issue 8)
     double fill_weight_data = 0.0; //!< weight of the fill-up's data term (0: the paper's objective)
+    //! On-surface adjacency (issue 23, surface_graph.h): the kd-tree splits nodes by piece of
+    //! surface, and the tiles, the interconnection (a forest) and the fill-up join vertices only
+    //! where the samples show them adjacent. Built on an even subsample of at most
+    //! kSurfaceSamples points; the optimisation stages use them all.
+    bool surface_adjacency = false;
     bool fill_bridges = false;     //!< bridge quads (handles) in the fill-up; set per piece by "auto"
     int64_t fill_max_merges = -1;  //!< handles the fill-up may add at most (-1: any); set per piece by "auto"
 };
@@ -49,6 +54,9 @@ struct Report {
     int64_t leaves = 0, tiles = 0, vertices = 0, faces = 0;
     int64_t leaf_plane_fallbacks = 0, leaf_clipped = 0;
     int64_t interconnect_relaxed = 0;   //!< connections that needed relaxed filters
+    int64_t interconnect_pieces = 0;    //!< surface_adjacency: disks the interconnection left apart (1: one disk)
+    int64_t fillup_off_surface = 0;     //!< surface_adjacency: fill-up quads whose new edge is not along the surface
+    int64_t fillup_pieces_joined = 0;   //!< surface_adjacency: bridges that joined two of those disks
     int64_t fillup_relaxed = 0;         //!< times the distinct-tiles filter was dropped
     int64_t fillup_split_vertices = 0;  //!< loops finished with one new vertex
     bool flipped_outward = false;

@@ -1,6 +1,7 @@
 #include "tiles.h"
 
 #include "exceptions.h"
+#include "surface_graph.h"
 
 #include <Eigen/Geometry>
 
@@ -22,12 +23,26 @@ std::array<int, 4> smallest_perimeter_order(const Vec3& a, const Vec3& b, const 
     return orders[size_t(best)];
 }
 
-std::vector<Quad> build_tiles(const KdTree& tree, const std::vector<Vec3>& vertices) {
+std::vector<Quad> build_tiles(const KdTree& tree, const std::vector<Vec3>& vertices, const LeafAdjacency* adjacency) {
+    static constexpr std::array<std::array<int, 4>, 3> orders{{{0, 1, 2, 3}, {0, 2, 1, 3}, {0, 1, 3, 2}}};
     std::vector<Quad> tiles(tree.tile_nodes.size());
     for (size_t t = 0; t < tiles.size(); ++t) {
         const int32_t v0 = int32_t(4 * t);
-        const auto order = smallest_perimeter_order(vertices[size_t(v0)], vertices[size_t(v0 + 1)],
-                                                    vertices[size_t(v0 + 2)], vertices[size_t(v0 + 3)]);
+        std::array<int, 4> order = smallest_perimeter_order(vertices[size_t(v0)], vertices[size_t(v0 + 1)],
+                                                            vertices[size_t(v0 + 2)], vertices[size_t(v0 + 3)]);
+        if (adjacency) {
+            const auto sides = [&](const std::array<int, 4>& o) {
+                int n = 0;
+                for (int k = 0; k < 4; ++k) n += adjacency->adjacent(v0 + o[size_t(k)], v0 + o[size_t((k + 1) % 4)]);
+                return n;
+            };
+            int best = sides(order);
+            for (const auto& o : orders)  // in their fixed order: the first of the most wins, after the perimeter's
+                if (sides(o) > best) {
+                    best = sides(o);
+                    order = o;
+                }
+        }
         for (int k = 0; k < 4; ++k) tiles[t][size_t(k)] = v0 + order[size_t(k)];
     }
     return tiles;

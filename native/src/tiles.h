@@ -10,12 +10,18 @@
 
 namespace scanquad {
 
+struct LeafAdjacency;
+
 //! The cyclic order of corners a, b, c, d (indices 0-3) with the smallest perimeter among
 //! (0 1 2 3), (0 2 1 3) and (0 1 3 2); the first of them on ties.
 std::array<int, 4> smallest_perimeter_order(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
 
-//! #T quads, tile t made of vertices 4t..4t+3 (vertex i belongs to tree.leaves[i]).
-std::vector<Quad> build_tiles(const KdTree& tree, const std::vector<Vec3>& vertices);
+//! #T quads, tile t made of vertices 4t..4t+3 (vertex i belongs to tree.leaves[i]). With
+//! `adjacency` (surface_graph.h), of the three orders the one with most sides between adjacent
+//! leaves, then the smallest perimeter: a tile whose leaves lie in a row keeps its order along the
+//! surface.
+std::vector<Quad> build_tiles(const KdTree& tree, const std::vector<Vec3>& vertices,
+                              const LeafAdjacency* adjacency = nullptr);
 
 //! Section 5.2: `iterations` rounds moving each tile's corners about its centre of gravity
 //! towards a square: the diagonals are centred on it and levelled to their mean length, and

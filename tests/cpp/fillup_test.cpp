@@ -182,7 +182,7 @@ TEST(FillUp, ClosesTheInterconnectionOutput) {
             InterconnectResult j = interconnect(tree, m.vertices, build_tiles(tree, m.vertices), InterconnectOptions{});
             m.quads = j.quads;
             SCOPED_TRACE(testing::Message() << "tiles=" << tiles);
-            const FillUpStats st = fill_up(m, {j.loop}, FillUpOptions{});
+            const FillUpStats st = fill_up(m, j.loops, FillUpOptions{});
             expect_closed_genus0(m);
             EXPECT_EQ(m.quads.size() + 2, m.vertices.size());
             EXPECT_EQ(st.quads_added, int64_t(m.quads.size() - j.quads.size()));
@@ -202,7 +202,7 @@ TEST(FillUp, WeightsOnlyChangeTheShapeNotTheGuarantees) {
         FillUpOptions o;
         o.weight_phi = w;
         o.weight_theta = 1 - w;
-        fill_up(m, {j.loop}, o);
+        fill_up(m, j.loops, o);
         SCOPED_TRACE(w);
         expect_closed_genus0(m);
     }

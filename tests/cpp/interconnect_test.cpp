@@ -38,7 +38,7 @@ Stages run_until_interconnect(const std::vector<Vec3>& cloud, int64_t tiles, int
 
 void expect_one_oriented_disk(const Stages& s, int64_t tiles) {
     const auto& quads = s.joined.quads;
-    const auto& loop = s.joined.loop;
+    const auto& loop = s.joined.loops[0];
     const int64_t nv = int64_t(s.vertices.size());
     ASSERT_EQ(nv, 4 * tiles);
     ASSERT_EQ(int64_t(quads.size()), 2 * tiles - 1);
@@ -185,9 +185,9 @@ TEST(Interconnect, DeterministicForTheSameInput) {
     const Stages a = run_until_interconnect(cloud, 77);
     const Stages b = run_until_interconnect(cloud, 77);
     EXPECT_EQ(a.joined.quads, b.joined.quads);
-    ASSERT_EQ(a.joined.loop.size(), b.joined.loop.size());
-    for (size_t k = 0; k < a.joined.loop.size(); ++k) {
-        EXPECT_EQ(a.joined.loop[k].from, b.joined.loop[k].from);
-        EXPECT_EQ(a.joined.loop[k].face, b.joined.loop[k].face);
+    ASSERT_EQ(a.joined.loops[0].size(), b.joined.loops[0].size());
+    for (size_t k = 0; k < a.joined.loops[0].size(); ++k) {
+        EXPECT_EQ(a.joined.loops[0][k].from, b.joined.loops[0][k].from);
+        EXPECT_EQ(a.joined.loops[0][k].face, b.joined.loops[0][k].face);
     }
 }
