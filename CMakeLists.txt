@@ -65,6 +65,9 @@ add_library(scanquad_core STATIC
   native/src/components.cpp
   native/src/genus_estimate.cpp
   native/src/mesh_check.cpp
+  native/src/predicates.cpp
+  native/src/triangle_intersection.cpp
+  native/src/self_intersection.cpp
   native/src/pipeline.cpp
   native/src/smoothing.cpp
   native/src/orientation.cpp
@@ -78,6 +81,9 @@ target_include_directories(scanquad_core PUBLIC native/src)
 set_target_properties(scanquad_core PROPERTIES UNITY_BUILD ${SCANQUAD_UNITY} UNITY_BUILD_BATCH_SIZE 10)
 # Its index type lives in an anonymous namespace that GCC refuses inside another file's unit.
 set_source_files_properties(native/src/knn.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+# The predicates' error bounds assume one rounding per operation: no fused multiply-adds.
+set_source_files_properties(native/src/predicates.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON
+  COMPILE_OPTIONS -ffp-contract=off)
 # Eigen and the standard headers every stage uses, compiled once (they dominate the build time).
 target_precompile_headers(scanquad_core PRIVATE <Eigen/Dense> <algorithm> <cmath> <cstdint> <vector>)
 target_link_libraries(scanquad_core PUBLIC Eigen3::Eigen PRIVATE nanoflann::nanoflann OpenSubdiv::osdCPU)
@@ -91,6 +97,7 @@ pybind11_add_module(scanquad_native
   native/python/module.cpp
   native/python/bind_pipeline.cpp
   native/python/bind_check.cpp
+  native/python/bind_self_intersection.cpp
   native/python/bind_optimisation.cpp
   native/python/bind_io.cpp)
 target_link_libraries(scanquad_native PRIVATE scanquad_core)
@@ -111,6 +118,9 @@ target_link_options(scanquad_native PRIVATE "LINKER:--disable-new-dtags")
 add_executable(scanquad_benchmark native/bench/benchmark.cpp)
 target_link_libraries(scanquad_benchmark PRIVATE scanquad_core)
 target_compile_options(scanquad_benchmark PRIVATE ${SCANQUAD_WARNINGS})
+add_executable(scanquad_bench_self_intersection native/bench/self_intersection.cpp)
+target_link_libraries(scanquad_bench_self_intersection PRIVATE scanquad_core)
+target_compile_options(scanquad_bench_self_intersection PRIVATE ${SCANQUAD_WARNINGS})
 
 if(SCANQUAD_TESTS)
   enable_testing()

@@ -9,6 +9,7 @@ PYBIND11_MODULE(_native, m) {
     pybind11::register_exception<scanquad::InvalidInput>(m, "InvalidInput", PyExc_ValueError);
     scanquad::python::bind_pipeline(m);
     scanquad::python::bind_check(m);
+    scanquad::python::bind_self_intersection(m);
     scanquad::python::bind_optimisation(m);
     scanquad::python::bind_io(m);
 }

@@ -173,4 +173,36 @@ inline Mesh grid(int nx, int ny) {
     return g;
 }
 
+//! The surface of the cube [-1, 1]^3 with an n by n grid of quads on each side, welded: closed,
+//! 6 n^2 quads counter-clockwise seen from outside. `spherical` moves the vertices onto the unit
+//! sphere (a quad sphere).
+inline Mesh cube_grid(int n, bool spherical = false) {
+    Mesh m;
+    std::vector<int32_t> id(size_t((n + 1) * (n + 1) * (n + 1)), -1);
+    auto vertex = [&](int x, int y, int z) {
+        int32_t& i = id[size_t((z * (n + 1) + y) * (n + 1) + x)];
+        if (i < 0) {
+            i = int32_t(m.vertices.size());
+            const Vec3 p = Vec3(x, y, z) * (2.0 / n) - Vec3::Ones();
+            m.vertices.push_back(spherical ? Vec3(p.normalized()) : p);
+        }
+        return i;
+    };
+    for (int a = 0; a < 3; ++a)
+        for (int side : {0, n})
+            for (int i = 0; i < n; ++i)
+                for (int j = 0; j < n; ++j) {
+                    Quad q;
+                    const int di[4] = {0, 1, 1, 0}, dj[4] = {0, 0, 1, 1};
+                    for (int k = 0; k < 4; ++k) {
+                        int c[3];
+                        c[a] = side, c[(a + 1) % 3] = i + di[k], c[(a + 2) % 3] = j + dj[k];
+                        q[size_t(k)] = vertex(c[0], c[1], c[2]);
+                    }
+                    if (side == 0) std::swap(q[1], q[3]);  // e_(a+1) x e_(a+2) = e_a points inward there
+                    m.quads.push_back(q);
+                }
+    return m;
+}
+
 }  // namespace scanquad::test
