@@ -25,6 +25,7 @@ from .api import (  # noqa: E402  (bl_info must stay the first statement for Ble
     check_mesh,
     native_status,
     quad_mesh,
+    self_intersections,
 )
 
 __all__ = [
@@ -35,6 +36,7 @@ __all__ = [
     "check_mesh",
     "native_status",
     "quad_mesh",
+    "self_intersections",
 ]
 
 

@@ -373,34 +373,92 @@ def quad_mesh(
     return QuadMesh(vertices, quads, report)
 
 
-def check_mesh(vertices, quads) -> dict:
+def check_mesh(vertices, quads, self_intersections=True) -> dict:
     """Check a quad mesh against ScanQuad's guarantees.
 
     vertices: #V by 3 array-like of numbers; quads: #F by 4 array-like of vertex indices.
     Returns a dict: quads_only, all_vertices_used, finite, watertight (every edge in exactly two
     faces), oriented (once in each direction), manifold (edge- and vertex-manifold: one fan per
     vertex), signed_volume, outward, euler, components, genus (None unless closed, oriented and
-    manifold), plus counts (vertices, faces, edges, boundary_edges) and valence shares.
+    manifold), self_intersections (pairs of quads that intersect and share no vertex, from exact
+    tests: see :func:`self_intersections`; None with self_intersections=False, which skips that
+    test, the only costly one), plus counts (vertices, faces, edges, boundary_edges) and valence
+    shares.
+    """
+    v, q = _mesh_arrays(vertices, quads, "quads", 4)
+    native = _load_native()
+    result = native.check_mesh(v, q)
+    result["self_intersections"] = (
+        native.self_intersections(v, q.ravel(), np.arange(0, 4 * len(q) + 1, 4, dtype=np.int64))[0]
+        if self_intersections else None
+    )
+    return result
+
+
+def self_intersections(vertices, faces, sizes=None, pairs=False, threads=1):
+    """Pairs of faces that intersect and share no vertex.
+
+    vertices: #V by 3 array-like of numbers. faces: #F by 3 triangles or #F by 4 quads (vertex
+    indices); or, with sizes (#F corner counts), the flat list of every face's corners, one face
+    after another, for any polygons. Faces are fanned from their first corner into triangles (a
+    quad split along its 0-2 diagonal, as ``QuadMesh.triangles`` splits it); a pair of faces counts
+    once whichever of their triangles meet. The tests are exact: faces that only touch count,
+    zero-area triangles and faces with a non-finite corner are left out.
+    threads: worker threads (0: all cores); the result is the same for any count.
+    Returns the count, or with pairs=True (count, #count by 2 int32 array of face pairs (f, g),
+    f < g, in increasing order).
     """
     v = np.asarray(vertices, dtype=np.float64)
-    q = np.asarray(quads)
     if v.ndim != 2 or v.shape[1] != 3:
         raise ValueError("vertices must be an N by 3 array; got shape %s" % (v.shape,))
-    if q.size == 0:
-        q = q.reshape(0, 4)
-    if q.ndim != 2 or q.shape[1] != 4:
-        raise ValueError("quads must be an F by 4 array of vertex indices; got shape %s" % (q.shape,))
-    if q.dtype.kind not in "iu":
-        raise ValueError("quads must hold integer vertex indices; got dtype %s" % q.dtype)
-    if q.size and (q.min() < 0 or q.max() >= len(v)):
+    if sizes is None:
+        f = np.asarray(faces)
+        if f.size == 0:
+            f = f.astype(np.int32).reshape(0, f.shape[-1] if f.ndim == 2 and f.shape[-1] in (3, 4) else 3)
+        if f.ndim != 2 or f.shape[1] not in (3, 4):
+            raise ValueError("faces must be an F by 3 or F by 4 array of vertex indices (or give sizes); "
+                             "got shape %s" % (f.shape,))
+        corners = f.ravel()
+        offsets = np.arange(0, f.size + 1, f.shape[1], dtype=np.int64)
+    else:
+        corners = np.asarray(faces).ravel()
+        if corners.size == 0:
+            corners = corners.astype(np.int32)
+        n = np.asarray(sizes)
+        if n.ndim != 1 or n.dtype.kind not in "iu" or (n.size and n.min() < 0):
+            raise ValueError("sizes must be a flat array of corner counts, one per face")
+        offsets = np.concatenate([[0], np.cumsum(n, dtype=np.int64)])
+        if offsets[-1] != len(corners):
+            raise ValueError("sizes add up to %d corners, but faces holds %d" % (offsets[-1], len(corners)))
+    _check_indices(corners, len(v), "faces")
+    threads = _count("threads", threads, 0, maximum=64)
+    count, found = _load_native().self_intersections(
+        np.ascontiguousarray(v), np.ascontiguousarray(corners, dtype=np.int32), offsets, bool(pairs), threads)
+    return (count, found) if pairs else count
+
+
+def _check_indices(indices, num_vertices, name):
+    if indices.dtype.kind not in "iu":
+        raise ValueError("%s must hold integer vertex indices; got dtype %s" % (name, indices.dtype))
+    if indices.size and (indices.min() < 0 or indices.max() >= num_vertices):
         raise ValueError(
-            "quads refer to vertex %d, but there are only %d vertices"
-            % (int(q.max()) if q.max() >= len(v) else int(q.min()), len(v))
+            "%s refer to vertex %d, but there are only %d vertices"
+            % (name, int(indices.max()) if indices.max() >= num_vertices else int(indices.min()), num_vertices)
         )
-    native = _load_native()
-    return native.check_mesh(
-        np.ascontiguousarray(v, dtype=np.float64), np.ascontiguousarray(q, dtype=np.int32)
-    )
+
+
+def _mesh_arrays(vertices, faces, name, width):
+    """(#V by 3 float64, #F by width int32) contiguous arrays, validated."""
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces)
+    if v.ndim != 2 or v.shape[1] != 3:
+        raise ValueError("vertices must be an N by 3 array; got shape %s" % (v.shape,))
+    if f.size == 0:
+        f = f.reshape(0, width)
+    if f.ndim != 2 or f.shape[1] != width:
+        raise ValueError("%s must be an F by %d array of vertex indices; got shape %s" % (name, width, f.shape))
+    _check_indices(f, len(v), name)
+    return np.ascontiguousarray(v), np.ascontiguousarray(f, dtype=np.int32)
 
 
 def mesh_quality(points, vertices, quads, folds=False) -> dict:
