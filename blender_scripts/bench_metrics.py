@@ -1,7 +1,8 @@
 """Mesh measures for blender_scripts/benchmark.py.
 
-Topology with numpy only (any polygons: triangles, quads, n-gons); geometry (self-intersections,
-distances) with Blender's ``mathutils.bvhtree``, imported only inside the functions that need it.
+Topology with numpy only (any polygons: triangles, quads, n-gons); self-intersections with
+``scanquad.self_intersections`` (exact); distances with Blender's ``mathutils.bvhtree``, imported
+only inside the functions that need it.
 
 A mesh is (verts #V by 3, corners #C vertex indices face after face, sizes #F corner counts).
 """
@@ -157,29 +158,13 @@ def bvh(verts, corners, sizes):
     return BVHTree.FromPolygons(v, p, all_triangles=False, epsilon=0.0)
 
 
-def self_intersections(verts, corners, sizes, tree=None, chunk=1_000_000) -> int:
-    """Pairs of faces that intersect and share no vertex (BVHTree.overlap of the mesh with itself)."""
-    corners = np.asarray(corners, dtype=np.int64)
-    sizes = np.asarray(sizes, dtype=np.int64)
-    if tree is None:
-        tree = bvh(verts, corners, sizes)
-    pairs = np.array(tree.overlap(tree), dtype=np.int64).reshape(-1, 2)
-    pairs = pairs[pairs[:, 0] < pairs[:, 1]]
-    pairs = np.unique(pairs, axis=0)
-    if not len(pairs):
-        return 0
-    width = int(sizes.max())
-    padded = np.full((len(sizes), width), -1, dtype=np.int64)
-    col = np.arange(len(corners)) - np.repeat(_face_starts(sizes), sizes)
-    padded[np.repeat(np.arange(len(sizes)), sizes), col] = corners
-    count = 0
-    for s in range(0, len(pairs), chunk):
-        a = padded[pairs[s:s + chunk, 0]]
-        b = padded[pairs[s:s + chunk, 1]]
-        b = np.where(b < 0, -2, b)  # padding never matches padding
-        share = (a[:, :, None] == b[:, None, :]).any(axis=(1, 2))
-        count += int(np.sum(~share))
-    return count
+def self_intersections(verts, corners, sizes, threads=0) -> int:
+    """Pairs of faces that intersect and share no vertex: scanquad.self_intersections, exact
+    tests (faces fanned from their first corner into triangles; touching faces count)."""
+    import scanquad
+
+    return scanquad.self_intersections(verts, np.asarray(corners, dtype=np.int64), sizes=np.asarray(sizes, dtype=np.int64),
+                                       threads=threads)
 
 
 def nearest_distances(tree, points, limit=None, seed=0) -> np.ndarray:

@@ -180,8 +180,8 @@ def measure(scanquad, mesh, points, cloud, diag, log):
         if not same:
             row["checker_disagreement"] = {k: topo[k] for k in ("closed", "manifold", "components", "genus")}
             log("    WARNING: check_mesh and the numpy checker disagree: %s" % row["checker_disagreement"])
+    row["self_intersections"] = bench_metrics.self_intersections(verts, corners, sizes)
     tree = bench_metrics.bvh(verts, corners, sizes)
-    row["self_intersections"] = bench_metrics.self_intersections(verts, corners, sizes, tree)
     d = bench_metrics.nearest_distances(tree, points, limit=DISTANCE_SAMPLES, seed=1)
     row["mean_pct"], row["max_pct"] = bench_metrics.summary(d, diag)
     row["gt_mean_pct"] = row["gt_max_pct"] = None

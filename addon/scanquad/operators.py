@@ -539,11 +539,14 @@ def check_object_mesh(obj, depsgraph):
         result = dict(api.check_mesh(vertices, corners.reshape(-1, 4)))
         result["checked_by"] = "native"
         return result
-    return meshcheck.check_polygons(vertices, corners, sizes)
+    result = meshcheck.check_polygons(vertices, corners, sizes)
+    if native_problem() is None:  # the exact test is native: any polygons, fanned into triangles
+        result["self_intersections"] = api.self_intersections(vertices, corners, sizes=sizes)
+    return result
 
 
 class OBJECT_OT_scanquad_check_mesh(bpy.types.Operator):
-    """Check the active mesh: closed, manifold, oriented, quads only, genus, components"""
+    """Check the active mesh: closed, manifold, oriented, quads only, genus, components, self-intersections"""
 
     bl_idname = "object.scanquad_check_mesh"
     bl_label = "Check Mesh"
@@ -584,7 +587,8 @@ def _jsonable(result):
 
 
 def check_summary(result):
-    """One line: 'closed, manifold, oriented, quads only, genus 0, 1 component'."""
+    """One line: 'closed, manifold, oriented, quads only, genus 0, 1 component' and, when known,
+    ', 0 self-intersecting face pairs'."""
     words = [
         "closed" if result.get("watertight") else "open",
         "manifold" if result.get("manifold") else "non-manifold",
@@ -596,6 +600,9 @@ def check_summary(result):
     components = result.get("components")
     if components is not None:
         words.append("%d component%s" % (components, "" if components == 1 else "s"))
+    crossing = result.get("self_intersections")
+    if crossing is not None:
+        words.append("%d self-intersecting face pair%s" % (crossing, "" if crossing == 1 else "s"))
     return ", ".join(words)
 
 

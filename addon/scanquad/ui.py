@@ -190,5 +190,8 @@ class VIEW3D_PT_scanquad_check(ScanQuadPanel, bpy.types.Panel):
         genus = result.get("genus")
         col.label(text="Genus: %s" % ("-" if genus is None else genus))
         col.label(text="Components: %s" % result.get("components", "-"))
+        crossing = result.get("self_intersections")
+        col.label(text="Self-intersections: %s" % ("-" if crossing is None else format(crossing, ",")),
+                  icon="NONE" if crossing is None else ("CHECKMARK" if crossing == 0 else "ERROR"))
         col.label(text="%s vertices, %s faces, %s edges" % tuple(
             format(result.get(key, 0), ",") for key in ("vertices", "faces", "edges")))

@@ -225,18 +225,30 @@ def test_check_mesh_on_a_result_and_on_other_meshes(scene):
     assert result["watertight"] and result["manifold"] and result["oriented"]
     assert result["quads_only"] and result["genus"] == 0 and result["components"] == 1
     assert result["checked_by"] == "native"
+    assert isinstance(result["self_intersections"], int) and result["self_intersections"] >= 0
 
     bpy.ops.mesh.primitive_torus_add()
     bpy.ops.object.scanquad_check_mesh()
     result = json.loads(settings.check_result)
     assert result["watertight"] and result["genus"] == 1 and result["quads_only"]
+    assert result["self_intersections"] == 0
 
     bpy.ops.mesh.primitive_cone_add()  # triangles and an n-gon: the numpy check
     bpy.ops.object.scanquad_check_mesh()
     result = json.loads(settings.check_result)
     assert result["checked_by"] == "numpy"
     assert result["watertight"] and result["oriented"] and not result["quads_only"]
-    assert result["genus"] == 0
+    assert result["genus"] == 0 and result["self_intersections"] == 0
+    # A triangle through a square: one pair, found for meshes that are not all quads too.
+    mesh = bpy.data.meshes.new("Crossing")
+    mesh.from_pydata([(0, 0, 0), (2, 0, 0), (2, 2, 0), (0, 2, 0), (1, 1, -1), (1.5, 1, 1), (0.5, 1, 1)], [],
+                     [(0, 1, 2, 3), (4, 5, 6)])
+    crossing = bpy.data.objects.new("Crossing", mesh)
+    bpy.context.scene.collection.objects.link(crossing)
+    bpy.context.view_layer.objects.active = crossing
+    bpy.ops.object.scanquad_check_mesh()
+    result = json.loads(settings.check_result)
+    assert result["checked_by"] == "numpy" and result["self_intersections"] == 1
 
     bpy.ops.mesh.primitive_plane_add()
     bpy.ops.object.scanquad_check_mesh()
@@ -244,13 +256,17 @@ def test_check_mesh_on_a_result_and_on_other_meshes(scene):
     assert not result["watertight"] and result["boundary_edges"] == 4
 
     text = _draw(ui.VIEW3D_PT_scanquad_check).texts()
-    assert "Closed: no" in text and "Plane" in text
+    assert "Closed: no" in text and "Plane" in text and "Self-intersections: 0" in text
 
 
 def test_check_mesh_summary_line():
     line = operators.check_summary({"watertight": True, "manifold": True, "oriented": True,
                                     "quads_only": True, "genus": 0, "components": 1})
     assert line == "closed, manifold, oriented, quads only, genus 0, 1 component"
+    line = operators.check_summary({"watertight": True, "manifold": True, "oriented": True,
+                                    "quads_only": True, "genus": 0, "components": 1,
+                                    "self_intersections": 3})
+    assert line.endswith("1 component, 3 self-intersecting face pairs")
 
 
 def test_numpy_check_agrees_with_native_on_a_result(scene):
