@@ -5,7 +5,9 @@
 // Every run must either return a mesh that passes every guarantee of SPEC.md (checked with
 // scanquad::check_mesh: quads only, every vertex used, finite, watertight, manifold, oriented,
 // outward, genus 0, one component; deterministic when run twice) or throw InvalidInput or
-// Cancelled. Anything else is a finding: the harness traps.
+// Cancelled. Anything else is a finding: the harness traps. The mesh's self-intersections are
+// counted too (not a guarantee): the listed pairs must be ordered, share no vertex, and be the
+// same on one thread and on three.
 //
 // Input layout (bytes run out -> zeros): flags, option recipe, point recipe, point edits.
 #include "fuzz_bytes.h"
@@ -13,7 +15,9 @@
 #include "exceptions.h"
 #include "mesh_check.h"
 #include "pipeline.h"
+#include "self_intersection.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <exception>
@@ -247,6 +251,24 @@ void check_guarantees(const Mesh& mesh, const Report& report, bool sphere_topolo
         finding("the report's counts differ from the mesh", detail);
 }
 
+void check_self_intersections(const Mesh& mesh, bool across_threads) {
+    SelfIntersectionOptions o;
+    o.list_pairs = true;
+    const SelfIntersections s = count_self_intersections(mesh, o);
+    if (s.count != int64_t(s.pairs.size()) || !std::is_sorted(s.pairs.begin(), s.pairs.end()))
+        finding("self-intersections: the pairs do not match their count or are out of order");
+    for (const FacePair& p : s.pairs) {
+        if (p[0] >= p[1]) finding("self-intersections: a pair out of order");
+        for (int32_t u : mesh.quads[size_t(p[0])])
+            for (int32_t v : mesh.quads[size_t(p[1])])
+                if (u == v) finding("self-intersections: a pair shares a vertex");
+    }
+    if (across_threads) {
+        o.threads = 3;
+        if (count_self_intersections(mesh, o).pairs != s.pairs) finding("self-intersections differ across thread counts");
+    }
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -309,6 +331,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         std::fprintf(stderr, "\n");
     }
     check_guarantees(mesh, report, !options.topology_auto && !options.fill_bridges);
+    check_self_intersections(mesh, twice);
     if (twice) {  // guarantee 6, across thread counts too
         Mesh again;
         Report r2;
