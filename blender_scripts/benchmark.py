@@ -171,7 +171,7 @@ def measure(scanquad, mesh, points, cloud, diag, log):
     row = dict(topo)
     row["checked_by"] = "numpy"
     if topo["quad_share"] == 1.0:
-        check = scanquad.check_mesh(verts, np.asarray(corners).reshape(-1, 4))
+        check = scanquad.check_mesh(verts, np.asarray(corners).reshape(-1, 4), self_intersections=False)
         row.update(closed=bool(check["watertight"] and check["oriented"]),
                    manifold=bool(check["manifold"]), components=int(check["components"]),
                    genus=check["genus"], checked_by="scanquad.check_mesh")

@@ -91,7 +91,7 @@ def assert_closed_quads(obj, components=1):
     sizes = np.empty(len(obj.data.polygons), dtype=np.int32)
     obj.data.polygons.foreach_get("loop_total", sizes)
     assert np.all(sizes == 4)
-    check = scanquad.check_mesh(vertices, quads)
+    check = scanquad.check_mesh(vertices, quads, self_intersections=False)  # no guarantee: not counted
     for key in ("watertight", "manifold", "oriented", "outward", "quads_only"):
         assert check[key], (key, check)
     assert check["genus"] == 0 and check["components"] == components, check

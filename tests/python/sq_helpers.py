@@ -138,8 +138,8 @@ def assert_guarantees(mesh, allow_flat=True):
     vol = (np.einsum("ij,ij->i", a, np.cross(b, cc)) + np.einsum("ij,ij->i", a, np.cross(cc, d))).sum() / 6.0
     flat = abs(vol) <= 1e-8
     assert vol > 0 or (allow_flat and flat), vol
-    # The same through the native check.
-    r = scanquad.check_mesh(v, q)
+    # The same through the native check (self-intersections are no guarantee: not counted here).
+    r = scanquad.check_mesh(v, q, self_intersections=False)
     for name in ("quads_only", "all_vertices_used", "finite", "watertight", "manifold", "oriented", "outward"):
         assert r[name] is True, (name, r)
     assert r["euler"] == 2 and r["genus"] == 0 and r["components"] == 1, r
