@@ -81,9 +81,11 @@ cmd_asan() {
 }
 
 # Under ASan the whole Python suite takes four minutes on 2 cores: CI runs the API, bad-input,
-# hostile-input, file-reader and thread tests, which drive every stage and every error path.
+# hostile-input, file-reader, thread and self-intersection tests, which drive every stage and every
+# error path.
 ASAN_PYTEST_FILES=(tests/python/test_api.py tests/python/test_bad_input.py tests/python/test_hostile.py
-                   tests/python/test_hostile_files.py tests/python/test_threads.py)
+                   tests/python/test_hostile_files.py tests/python/test_threads.py
+                   tests/python/test_self_intersection.py)
 
 cmd_asan_pytest() {
     build_asan || return 1
