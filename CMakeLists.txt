@@ -62,6 +62,7 @@ add_library(scanquad_core STATIC
   native/src/knn.cpp
   native/src/interconnect.cpp
   native/src/surface_graph.cpp
+  native/src/face_grid.cpp
   native/src/fillup.cpp
   native/src/components.cpp
   native/src/genus_estimate.cpp

@@ -1,5 +1,7 @@
 #include "singularity.h"
 
+#include "face_grid.h"
+
 #include "edge_rotation.h"
 #include "exceptions.h"
 #include "knn.h"
@@ -29,7 +31,7 @@ class Editor {
 public:
     Editor(Mesh& mesh, const SampleSurface& surface, std::vector<Box3>& bounds, const SingularityOptions& options)
         : m_(mesh), surface_(surface), bounds_(bounds), options_(options),
-          face_alive_(mesh.quads.size(), 1), vf_(mesh.vertices.size()) {
+          face_alive_(mesh.quads.size(), 1), vf_(mesh.vertices.size()), face_cell_(2.0 * mean_edge(mesh)), faces_(mesh, face_cell_) {
         for (size_t f = 0; f < m_.quads.size(); ++f)
             for (int32_t v : m_.quads[f]) vf_[size_t(v)].push_back(int32_t(f));
         alive_faces_ = int64_t(m_.quads.size());
@@ -201,6 +203,7 @@ private:
         }
         m_.quads[size_t(f)] = q;
         for (int32_t v : q) vf_[size_t(v)].push_back(f);
+        faces_.update(f);
     }
 
     void kill_face(int32_t f) {
@@ -210,6 +213,28 @@ private:
         }
         face_alive_[size_t(f)] = 0;
         --alive_faces_;
+        faces_.remove(f);
+    }
+
+    static double mean_edge(const Mesh& m) {
+        double sum = 0.0;
+        for (const Quad& q : m.quads)
+            for (int k = 0; k < 4; ++k) sum += (m.vertices[size_t(q[size_t(k)])] - m.vertices[size_t(q[size_t((k + 1) % 4)])]).norm();
+        return m.quads.empty() ? 1.0 : sum / double(4 * m.quads.size());
+    }
+
+    // Whether more of an operation's new quads meet a face they share no vertex with than did
+    // before (issue 23: an operation may not make the surface intersect itself more).
+    bool meets_other_faces(const std::vector<Quad>& quads, int meeting_before) const {
+        int meeting = 0;
+        for (const Quad& q : quads)
+            if (faces_.meets(q) && ++meeting > meeting_before) return true;
+        return false;
+    }
+    int count_meeting(const std::vector<Quad>& quads) const {
+        int meeting = 0;
+        for (const Quad& q : quads) meeting += faces_.meets(q);
+        return meeting;
     }
 
     // Mean distance from `samples` to the quads (each as two triangles along 0-2).
@@ -228,7 +253,8 @@ private:
     }
 
     struct Region {
-        int folded = 0;  // quads facing against the samples' orientation
+        int folded = 0;   // quads facing against the samples' orientation
+        int meeting = 0;  // quads meeting a face they share no vertex with
         double min_sine = 1.0, edge = 0.0, distance = 0.0;
         Vec3 normal = Vec3::Zero();
         std::vector<uint32_t> samples;
@@ -261,11 +287,13 @@ private:
         r.samples.erase(std::unique(r.samples.begin(), r.samples.end()), r.samples.end());
         r.distance = region_distance(r.samples, quads);
         r.folded = count_folded(quads);
+        r.meeting = count_meeting(quads);
         return r;
     }
 
     // Whether the faces after an operation (with the current positions) are acceptable.
     bool folds_nothing(const Region& before, const std::vector<Quad>& quads) const {
+        if (meets_other_faces(quads, before.meeting)) return false;
         if (before.folded > 0) return count_folded(quads) < before.folded;
         for (const Quad& q : quads)
             if (!(quad_normal(m_.vertices, q).dot(before.normal) > 0.0)) return false;
@@ -273,6 +301,7 @@ private:
     }
 
     bool acceptable(const Region& before, const std::vector<Quad>& quads) const {
+        if (meets_other_faces(quads, before.meeting)) return false;
         // Around folded quads the region's mean normal means little: fewer folded quads is the
         // test. When later stages repair corners (corner_floor lowered), the corners may get worse
         // too (clean tori and mugs, quality preset: 12 bad quads left instead of 25); otherwise
@@ -396,6 +425,7 @@ public:
             }
             m_.quads.push_back(new_quads[j]);
             face_alive_.push_back(1);
+            faces_.update(int32_t(m_.quads.size() - 1));
             ++alive_faces_;
             for (int32_t u : new_quads[j]) vf_[size_t(u)].push_back(int32_t(m_.quads.size() - 1));
         }
@@ -417,6 +447,9 @@ public:
         face_alive_ = std::move(s.face_alive);
         vf_ = std::move(s.vf);
         alive_faces_ = s.alive_faces;
+        faces_ = FaceGrid(m_, face_cell_);
+        for (size_t f = 0; f < face_alive_.size(); ++f)
+            if (!face_alive_[f]) faces_.remove(int32_t(f));
     }
 
 private:
@@ -502,6 +535,7 @@ private:
                     if (v == c) v = a;
                 set_face(g, n);
             }
+            for (int32_t g : vf_[size_t(a)]) faces_.update(g);  // a moved
             bounds_[size_t(a)] = box;
             return true;
         }
@@ -652,6 +686,8 @@ private:
     mutable std::vector<double> knn_d2_;
     std::vector<uint8_t> face_alive_;
     std::vector<std::vector<int32_t>> vf_;
+    double face_cell_;  // the face grid's cell: twice the input's mean edge
+    FaceGrid faces_;    // the alive faces, for the intersection test
     int64_t alive_faces_ = 0;
     Rotation last_;
     int64_t last_delta_ = 0;
