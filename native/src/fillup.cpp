@@ -5,6 +5,7 @@
 #include "exceptions.h"
 #include "knn.h"
 #include "surface_graph.h"
+#include "face_grid.h"
 #include "union_find.h"
 
 #include <Eigen/Eigenvalues>
@@ -44,78 +45,6 @@ uint64_t edge_key(int32_t a, int32_t b) {
     const uint32_t lo = uint32_t(std::min(a, b)), hi = uint32_t(std::max(a, b));
     return (uint64_t(hi) << 32) | lo;
 }
-
-// Ids at points in cubic cells, for radius queries while the mesh grows. Each id lives in one
-// cell at a time: inserting it again moves it, erasing drops it; the stale entries left behind are
-// dropped when their cell is next visited.
-class CellGrid {
-public:
-    explicit CellGrid(double cell = 1.0) : cell_(cell > 0.0 ? cell : 1.0) {}
-    void insert(const Vec3& p, int32_t id) {
-        const uint64_t k = key(coord(p)) + 1;  // 0: in no cell
-        if (size_t(id) >= where_.size()) where_.resize(size_t(id) + 1, 0);
-        if (where_[size_t(id)] == k) return;
-        where_[size_t(id)] = k;
-        cells_[k - 1].push_back(id);
-    }
-    void erase(int32_t id) {
-        if (size_t(id) < where_.size()) where_[size_t(id)] = 0;
-    }
-    //! The ids in cells within `radius` of p, each once, in a fixed order (cell by cell, then in
-    //! the order they entered their cell).
-    //! When the radius spans far more cells than are filled (a radius many cells wide, from a
-    //! pathological cloud), every filled cell is visited instead, in key order: a superset.
-    void near(const Vec3& p, double radius, std::vector<int32_t>& out) {
-        out.clear();
-        const auto lo = coord(p - Vec3::Constant(radius)), hi = coord(p + Vec3::Constant(radius));
-        double span = 1.0;
-        for (int i = 0; i < 3; ++i) span *= double(hi[size_t(i)]) - double(lo[size_t(i)]) + 1.0;
-        if (!(span <= std::max(4096.0, 4.0 * double(cells_.size())))) {
-            std::vector<uint64_t> keys;
-            keys.reserve(cells_.size());
-            for (const auto& cell : cells_) keys.push_back(cell.first);
-            std::sort(keys.begin(), keys.end());
-            for (uint64_t k : keys) collect(k, cells_.find(k)->second, out);
-            return;
-        }
-        for (int64_t x = lo[0]; x <= hi[0]; ++x)
-            for (int64_t y = lo[1]; y <= hi[1]; ++y)
-                for (int64_t z = lo[2]; z <= hi[2]; ++z) {
-                    const uint64_t k = key({x, y, z});
-                    const auto it = cells_.find(k);
-                    if (it != cells_.end()) collect(k, it->second, out);
-                }
-    }
-
-private:
-    // Appends the ids still in cell k, dropping its stale entries.
-    void collect(uint64_t k, std::vector<int32_t>& ids, std::vector<int32_t>& out) const {
-        size_t kept = 0;
-        for (int32_t id : ids)
-            if (where_[size_t(id)] == k + 1) ids[kept++] = id;
-        ids.resize(kept);
-        out.insert(out.end(), ids.begin(), ids.end());
-    }
-
-    std::array<int64_t, 3> coord(const Vec3& p) const {
-        return {index(p.x()), index(p.y()), index(p.z())};
-    }
-    // Clamped (NaN to the low end): a cell far smaller than the coordinates would overflow the
-    // cast. The keys wrap at 2^21 cells anyway, and the callers test the distances.
-    int64_t index(double x) const {
-        constexpr int64_t far = int64_t(1) << 40;
-        const double i = std::floor(x / cell_);
-        if (!(i >= -double(far))) return -far;
-        return i <= double(far) ? int64_t(i) : far;
-    }
-    static uint64_t key(const std::array<int64_t, 3>& c) {
-        const uint64_t m = (uint64_t(1) << 21) - 1;
-        return (uint64_t(c[0]) & m) | ((uint64_t(c[1]) & m) << 21) | ((uint64_t(c[2]) & m) << 42);
-    }
-    double cell_;
-    std::unordered_map<uint64_t, std::vector<int32_t>> cells_;
-    std::vector<uint64_t> where_;  // cell key + 1 of each id, 0: none
-};
 
 // Open half-edges as doubly linked cycles, one cycle per loop.
 class Filler {
@@ -175,17 +104,19 @@ public:
                 sample_points_ = options.samples;
             }
             samples_ = std::make_unique<NearestNeighbors>(*sample_points_);
-            init_spacing();
         }
+        if (samples_ || options.adjacency) init_spacing();
         // Bridges need the loops' two-colouring (every loop even), which splits keep exactly.
-        bridges_ = options.bridges && even_loops_;
+        // Along the surface, the bridges are those of add_surface_bridges alone.
+        bridges_ = options.bridges && even_loops_ && !options.adjacency;
         if (bridges_) {
             const double cell = options.bridge_max_gap * mean_edge_;
             open_grid_ = CellGrid(cell);
-            face_grid_ = CellGrid(cell);
             for (int32_t h = 0; h < int32_t(from_.size()); ++h) open_grid_.insert(mid(h), h);
-            for (size_t f = 0; f < mesh.quads.size(); ++f) face_grid_.insert(centre(mesh.quads[f]), int32_t(f));
         }
+        // The faces by centre: the bridges' clearance, and along the surface the intersection test.
+        indexed_faces_ = bridges_ || options.adjacency;
+        if (indexed_faces_) faces_ = FaceGrid(mesh, options.bridge_max_gap * mean_edge_);
     }
 
     FillUpStats run() {
@@ -213,7 +144,7 @@ public:
                 if (one_step) level = start;
                 continue;
             }
-            if (level == kSurface && add_surface_bridge(level)) {
+            if (level == kSurface && (add_surface_bridges(level, false) > 0 || fan_small_loops())) {
                 level = start;
                 continue;
             }
@@ -241,10 +172,15 @@ private:
     // five real and synthetic clouds it raised the share of long fill quads, so it is not used.)
     // With adjacency, a level comes first where the new edge joins leaves at most two steps apart
     // along the surface; the quads of adjacent leaves, and among them those over three distinct
-    // tiles (the paper's filter), come first (kNotAdjacent, kNotDistinct).
-    static constexpr int kSurface = 0, kStrict = 1, kAnything = 2;
+    // tiles (the paper's filter), come first (kNotAdjacent, kNotDistinct). Then a level with the
+    // same tests of shape but any new edge up to kCleanReach local sizes long (kClean), before the
+    // paper's levels.
+    static constexpr int kSurface = 0, kClean = 1, kStrict = 2, kAnything = 3;
     static constexpr int64_t kRelaxedStepBudget = 256;
     static constexpr double kNotAdjacent = 2.0, kNotDistinct = 1.0;  // the objective is below 1
+    static constexpr double kCleanReach = 2.5;
+    static constexpr int64_t kFanLoop = 16;
+    static constexpr double kMostOpen = M_PI * 205.0 / 180.0;  // the widest open angle a quad's corner may fill
 
     int32_t to(int32_t h) const { return from_[size_t(next_[size_t(h)])]; }
     const Vec3& pos(int32_t v) const { return mesh_.vertices[size_t(v)]; }
@@ -265,13 +201,23 @@ private:
         if (on_boundary_[size_t(p1)] != 1 || on_boundary_[size_t(p2)] != 1) return -1.0;
         if (edges_.count(edge_key(p0, p3))) return -1.0;  // the new edge would be a third face's
         double penalty = 0.0;
-        if (level == kSurface) {
+        if (level <= kClean) {
             const bool adjacent = options_.adjacency->adjacent(p0, p3);
-            if (!adjacent && !two_steps(p0, p3)) return -1.0;
-            // The quad p0 p3 p2 p1 faces as the three faces it closes on (no fold over them).
-            const Vec3 n = (pos(p2) - pos(p0)).cross(pos(p1) - pos(p3));
+            if (level == kSurface && !adjacent && !two_steps(p0, p3)) return -1.0;
+            if (level == kClean && !((pos(p0) - pos(p3)).norm() <= kCleanReach * local_size(p0, p1, p2, p3)))
+                return -1.0;
+            // The quad p0 p3 p2 p1 faces as the three faces it closes on (no fold over them), and
+            // is not twisted (at most one corner reflex: concave, not a bow-tie).
+            const Vec3 &a = pos(p0), &b = pos(p3), &c = pos(p2), &d = pos(p1);
+            const Vec3 n = (c - a).cross(d - b);
             for (int32_t e : {l, h, r})
                 if (!(n.dot(face_normal(face_[size_t(e)])) > 0.0)) return -1.0;
+            if (reflex_corners(a, b, c, d, n) > 1) return -1.0;
+            // The new edge leaves p0 and p3 into the open region (not across the faces about them),
+            // and the open angles at p1 and p2, which the quad's corners fill, are at most a little
+            // reflex (a flat corner closes a stretch with one convex corner, as the paper's does).
+            if (!in_open_angle(prev_[size_t(l)], p3) || !in_open_angle(r, p0)) return -1.0;
+            if (!(open_angle(l) < kMostOpen) || !(open_angle(h) < kMostOpen)) return -1.0;
             penalty = (adjacent ? 0.0 : kNotAdjacent) + (distinct ? 0.0 : kNotDistinct);
         }
         double cost = fillup_objective(pos(p0), pos(p1), pos(p2), pos(p3), options_);
@@ -400,6 +346,7 @@ private:
                 }
                 next_bridge_search_ = stats_.quads_added + 1 + open_ / 64;
             }
+            if (indexed_faces_ && level < kAnything && meets_faces(triple_quad(e.h))) continue;  // queued again when its edges change
             if (unsupported) ++stats_.unsupported;
             ++closures;
             const int32_t l = close_triple(e.h);
@@ -497,9 +444,8 @@ private:
             return -1.0;
         // The gap must be open: no face (a bridge next to this one, a strip of mesh) lies across it.
         const double clear = options_.bridge_clearance * h;
-        face_grid_.near(mid_centre, clear, near_faces_);
-        for (int32_t f : near_faces_)
-            if ((centre(mesh_.quads[size_t(f)]) - mid_centre).squaredNorm() <= clear * clear) return -1.0;
+        faces_.centres_near(mid_centre, clear, near_faces_);
+        if (!near_faces_.empty()) return -1.0;
         return ((pa - pd).norm() + (pb - pc).norm()) / (l1 + l2) + fillup_objective(pb, pa, pd, pc, options_);
     }
 
@@ -647,6 +593,44 @@ private:
         }
     }
 
+    // The quad that closing the triple about open half-edge h adds (close_triple's).
+    Quad triple_quad(int32_t h) const {
+        const int32_t l = prev_[size_t(h)], r = next_[size_t(h)];
+        return {from_[size_t(l)], to(r), from_[size_t(r)], from_[size_t(h)]};
+    }
+
+    bool meets_faces(const Quad& q) const { return faces_.meets(q); }
+
+    // Corners of the quad a b c d (normal n) whose turn is against n.
+    static int reflex_corners(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d, const Vec3& n) {
+        const Vec3* p[4] = {&a, &b, &c, &d};
+        int reflex = 0;
+        for (int k = 0; k < 4; ++k)
+            reflex += !((*p[(k + 1) % 4] - *p[k]).cross(*p[(k + 3) % 4] - *p[k]).dot(n) > 0.0);
+        return reflex;
+    }
+
+    // At the vertex v where open half-edge `in` (u -> v) ends, the counter-clockwise angle (about
+    // the normals of the two faces there) from u - v to `x` - v. The faces lie left of their open
+    // half-edges, so the open region at v spans the angles from 0 to that of the next vertex.
+    double angle_at(int32_t in, const Vec3& x) const {
+        const int32_t out = next_[size_t(in)];
+        const Vec3& v = pos(from_[size_t(out)]);
+        const Vec3 n = face_normal(face_[size_t(in)]) + face_normal(face_[size_t(out)]);
+        const Vec3 u = pos(from_[size_t(in)]) - v, w = x - v;
+        const Vec3 uu = u - n * (u.dot(n) / std::max(n.squaredNorm(), 1e-300));
+        const Vec3 ww = w - n * (w.dot(n) / std::max(n.squaredNorm(), 1e-300));
+        const double angle = std::atan2(uu.cross(ww).dot(n), uu.dot(ww) * n.norm());
+        return angle < 0.0 ? angle + 2.0 * M_PI : angle;
+    }
+    // The open angle at the vertex where `in` ends.
+    double open_angle(int32_t in) const { return angle_at(in, pos(to(next_[size_t(in)]))); }
+    // Whether vertex t lies strictly inside the open angle at the vertex where `in` ends.
+    bool in_open_angle(int32_t in, int32_t t) const {
+        const double a = angle_at(in, pos(t));
+        return a > 0.0 && a < open_angle(in);
+    }
+
     // Leaves a and b have a common neighbour (adjacency).
     bool two_steps(int32_t a, int32_t b) const {
         const LeafAdjacency& adj = *options_.adjacency;
@@ -682,51 +666,64 @@ private:
         const Vec3 n = (pd - pb).cross(pc - pa);
         if (!(n.dot(face_normal(face_[size_t(h1)])) > 0.0) || !(n.dot(face_normal(face_[size_t(h2)])) > 0.0))
             return -1.0;  // twisted against the faces it continues
+        if (reflex_corners(pb, pa, pd, pc, n) > 1) return -1.0;
+        // Its new edges leave a, b, c and d into the open region.
+        if (!in_open_angle(prev_[size_t(h1)], d) || !in_open_angle(h1, c) || !in_open_angle(prev_[size_t(h2)], b) ||
+            !in_open_angle(h2, a))
+            return -1.0;
         return ((pa - pd).norm() + (pb - pc).norm()) / (l1n + l2n) + fillup_objective(pb, pa, pd, pc, options_);
     }
 
-    // Where no quad along the surface is left: the best bridge along it (joins of two pieces
-    // first, then splits and handles), if any. Needs loops of even length (their two-colouring).
-    bool add_surface_bridge(int level) {
-        if (!options_.adjacency || !even_loops_ || open_ < 8) return false;
-        double best = std::numeric_limits<double>::infinity();
-        int32_t best1 = -1, best2 = -1;
+    // Bridges along the surface (joins of two pieces first, then splits and, where the data show
+    // handles, merges), best first: all that stay valid as they are added, or only the best one.
+    // Needs loops of even length (their two-colouring). Returns how many were added.
+    int64_t add_surface_bridges(int level, bool all) {
+        if (!options_.adjacency || !even_loops_ || open_ < 8) return 0;
+        struct Candidate {
+            double cost;
+            int32_t h1, h2;
+            bool operator<(const Candidate& o) const {
+                return cost != o.cost ? cost < o.cost : h1 != o.h1 ? h1 < o.h1 : h2 < o.h2;
+            }
+        };
+        std::vector<Candidate> found;
         for (size_t loop = 0; loop < loop_size_.size(); ++loop) {
             if (loop_size_[loop] <= 0) continue;
             int32_t h1 = loop_start_[loop];
             do {
                 const int32_t a = from_[size_t(h1)];
-                if (size_t(a) >= options_.adjacency->graph.size()) {  // a fallback's centre: no leaf
-                    h1 = next_[size_t(h1)];
-                    continue;
-                }
-                for (const int32_t* t = options_.adjacency->graph.begin(size_t(a)); t != options_.adjacency->graph.end(size_t(a)); ++t) {
-                    const int32_t out = out_of_[size_t(*t)];  // d's outgoing open half-edge: h2 = c->d precedes it
-                    if (out < 0 || !alive_[size_t(out)]) continue;
-                    const int32_t h2 = prev_[size_t(out)];
-                    double cost = surface_bridge_cost(h1, h2);
-                    if (cost < 0.0) continue;
-                    if (loop_[size_t(h1)] != loop_[size_t(h2)] && piece(loop_[size_t(h1)]) != piece(loop_[size_t(h2)]))
-                        cost -= 1e6;  // joins of pieces before anything else
-                    const int32_t lo = std::min(h1, h2), hi = std::max(h1, h2);
-                    if (cost < best || (cost == best && (lo < best1 || (lo == best1 && hi < best2)))) {
-                        best = cost;
-                        best1 = h1;
-                        best2 = h2;
+                if (size_t(a) < options_.adjacency->graph.size())  // not a fallback's centre (no leaf)
+                    for (const int32_t* t = options_.adjacency->graph.begin(size_t(a)); t != options_.adjacency->graph.end(size_t(a)); ++t) {
+                        const int32_t out = out_of_[size_t(*t)];  // d's outgoing open half-edge: h2 = c->d precedes it
+                        if (out < 0 || !alive_[size_t(out)]) continue;
+                        const int32_t h2 = prev_[size_t(out)];
+                        if (h2 < h1) continue;  // each pair once: the bridge is symmetric
+                        double cost = surface_bridge_cost(h1, h2);
+                        if (cost < 0.0) continue;
+                        if (loop_[size_t(h1)] != loop_[size_t(h2)] && piece(loop_[size_t(h1)]) != piece(loop_[size_t(h2)]))
+                            cost -= 1e6;  // joins of pieces before anything else
+                        found.push_back({cost, h1, h2});
                     }
-                }
                 h1 = next_[size_t(h1)];
             } while (h1 != loop_start_[loop]);
         }
-        if (best1 < 0) return false;
-        add_bridge(best1, best2, level);
-        return true;
+        std::sort(found.begin(), found.end());
+        int64_t added = 0;
+        for (const Candidate& c : found) {
+            if (!alive_[size_t(c.h1)] || !alive_[size_t(c.h2)] || surface_bridge_cost(c.h1, c.h2) < 0.0) continue;
+            const int32_t a = from_[size_t(c.h1)], b = to(c.h1), cc = from_[size_t(c.h2)], d = to(c.h2);
+            if (meets_faces({b, a, d, cc})) continue;
+            add_bridge(c.h1, c.h2, level);
+            ++added;
+            if (!all) break;
+        }
+        return added;
     }
 
     int32_t add_quad(const Quad& q) {
         mesh_.quads.push_back(q);
         for (int k = 0; k < 4; ++k) edges_.insert(edge_key(q[size_t(k)], q[size_t((k + 1) % 4)]));
-        if (bridges_) face_grid_.insert(centre(q), int32_t(mesh_.quads.size() - 1));
+        if (indexed_faces_) faces_.update(int32_t(mesh_.quads.size() - 1));
         ++stats_.quads_added;
         return int32_t(mesh_.quads.size() - 1);
     }
@@ -789,6 +786,57 @@ private:
         ++stats_.split_vertices;
     }
 
+    // Along the surface, where no quad and no bridge is left: each loop of at most kFanLoop edges
+    // whose fan about its centroid is fold-free (every quad facing as the faces about the loop, none
+    // twisted, its outer corners convex) is closed by that fan (a fan over an 8-loop makes a
+    // regular vertex). Returns whether any was.
+    bool fan_small_loops() {
+        bool any = false;
+        for (size_t loop = 0; loop < loop_size_.size(); ++loop) {
+            if (loop_size_[loop] < 6 || loop_size_[loop] > kFanLoop) continue;
+            const std::vector<int32_t> hs = loop_edges(loop_start_[loop]);
+            const size_t n = hs.size();
+            Vec3 centre = Vec3::Zero(), normal = Vec3::Zero();
+            bool pinched = false;
+            for (int32_t h : hs) {
+                centre += pos(from_[size_t(h)]);
+                normal += face_normal(face_[size_t(h)]);
+                pinched = pinched || on_boundary_[size_t(from_[size_t(h)])] != 1;
+            }
+            if (pinched) continue;
+            centre /= double(n);
+            // Of the two fans (spokes at the even or the odd corners), the one whose outer corners
+            // (open angles the quads fill) are widest below a half turn... the smallest largest.
+            int best = -1;
+            double best_worst = M_PI;
+            for (int parity = 0; parity < 2; ++parity) {
+                double worst = 0.0;
+                bool ok = true;
+                for (size_t k = size_t(parity); k < n + size_t(parity) && ok; k += 2) {
+                    const int32_t a = from_[size_t(hs[k % n])], b = from_[size_t(hs[(k + 1) % n])],
+                                  d = from_[size_t(hs[(k + 2) % n])];
+                    const Vec3 &pa = pos(a), &pb = pos(b), &pd = pos(d);
+                    // The quad a c d b (as added): facing, not twisted.
+                    const Vec3 nq = (pd - pa).cross(pb - centre);
+                    ok = nq.dot(normal) > 0.0 && reflex_corners(pa, centre, pd, pb, nq) <= 1;
+                    const double outer = open_angle(hs[k % n]);  // at b, between a and d
+                    ok = ok && outer < M_PI;
+                    worst = std::max(worst, outer);
+                }
+                if (ok && worst < best_worst) {
+                    best_worst = worst;
+                    best = parity;
+                }
+            }
+            if (best < 0) continue;
+            std::vector<int32_t> order(n);
+            for (size_t k = 0; k < n; ++k) order[k] = hs[(k + size_t(best)) % n];
+            split_loop(order);
+            any = true;
+        }
+        return any;
+    }
+
     void split_remaining_loops() {
         for (size_t loop = 0; loop < loop_size_.size(); ++loop)
             if (loop_size_[loop] > 0) split_loop(loop_edges(loop_start_[loop]));
@@ -813,8 +861,9 @@ private:
     std::vector<uint8_t> colour_;           // alternating along each loop: a split needs an even gap
     std::vector<int32_t> loop_piece_, piece_root_;  // with adjacency: each loop's piece, and the pieces' joins
     std::vector<int32_t> out_of_;           // with adjacency: the open half-edge leaving each vertex (-1: none)
-    bool even_loops_ = true, bridges_ = false;
-    mutable CellGrid open_grid_, face_grid_;  // open half-edges' midpoints, faces' centres (bridges)
+    bool even_loops_ = true, bridges_ = false, indexed_faces_ = false;
+    mutable CellGrid open_grid_;            // open half-edges' midpoints (bridges)
+    FaceGrid faces_;                        // faces by centre (bridges' clearance, intersection tests)
     std::vector<Vec3f> thinned_;            // the samples' strided subset, when there are many
     const std::vector<Vec3f>* sample_points_ = nullptr;  // what samples_ indexes
     int64_t next_bridge_search_ = 0;

@@ -56,11 +56,15 @@ struct FillUpOptions {
     //! replaced by a bridge of its edges with that loop (a merge), when one is allowed (0: off).
     double bridge_meet = 0.0;
     int samples_per_vertex = 16;  //!< the support tests index at most this many samples per mesh vertex
-    //! Closes along the surface (issue 23): first only quads whose new edge joins adjacent leaves
-    //! (surface_graph.h; vertex i of the mesh is leaf vertex i) and that face as the faces they
-    //! close on; where none is left, bridges whose two new edges join adjacent leaves (a bridge
-    //! between loops of two pieces of the interconnection's forest joins them and adds no handle);
-    //! only then the levels above. Must outlive the call.
+    //! Closes along the surface (issue 23; vertex i of the mesh is leaf vertex i of
+    //! surface_graph.h). First only quads whose new edge joins leaves at most two steps apart
+    //! along the adjacency (adjacent ones first), that face as the faces they close on, are no
+    //! bow-tie, leave their new edge's ends into the open region and meet no face; where none is
+    //! left, bridges whose two new edges join adjacent leaves, under the same tests (a bridge
+    //! between loops of two pieces of the interconnection's forest joins them and adds no handle;
+    //! the geometric bridges above are not used), then fans of small loops about their centroid;
+    //! then quads of the same shape with any short new edge; only then the paper's levels, the
+    //! last without the intersection test (it never fails). Must outlive the call.
     const LeafAdjacency* adjacency = nullptr;
 };
 

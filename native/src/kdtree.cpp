@@ -216,6 +216,59 @@ struct Builder {
         }
     }
 
+    // The weight of points[b, e) (their count without weights).
+    double range_weight(int64_t b, int64_t e) const {
+        if (!options.weights) return double(e - b);
+        double sum = 0.0;
+        for (int64_t p = b; p < e; ++p) sum += double((*options.weights)[size_t(tree.order[size_t(p)])]);
+        return sum;
+    }
+
+    // With weights: reorders points[b, e) so that the first m (returned) are those of smallest key
+    // whose weights sum nearest to `target` (a weighted quickselect), m in [least, e - b - least].
+    template <typename Key>
+    int64_t select_weighted(int64_t b, int64_t e, const Key& key, double target, int64_t least) {
+        const size_t n = size_t(e - b);
+        std::vector<float> k(n), w(n);
+        std::vector<int32_t> perm(n);
+        for (size_t i = 0; i < n; ++i) {
+            k[i] = key(points[size_t(b) + i]);
+            w[i] = (*options.weights)[size_t(tree.order[size_t(b) + i])];
+            perm[i] = int32_t(i);
+        }
+        const auto less = [&k](int32_t x, int32_t y) { return k[size_t(x)] != k[size_t(y)] ? k[size_t(x)] < k[size_t(y)] : x < y; };
+        size_t lo = 0, hi = n;
+        double need = target;  // weight still to take from perm[lo, hi)
+        while (hi - lo > 1) {
+            int32_t a = perm[lo], c = perm[lo + (hi - lo) / 2], d = perm[hi - 1];  // median of three
+            if (less(c, a)) std::swap(a, c);
+            if (less(d, c)) std::swap(c, d);
+            if (less(c, a)) std::swap(a, c);
+            const int32_t pivot = c;
+            const size_t mid = size_t(std::partition(perm.begin() + std::ptrdiff_t(lo), perm.begin() + std::ptrdiff_t(hi),
+                                                     [&](int32_t x) { return less(x, pivot); }) - perm.begin());
+            std::iter_swap(perm.begin() + std::ptrdiff_t(mid),
+                           std::find(perm.begin() + std::ptrdiff_t(mid), perm.begin() + std::ptrdiff_t(hi), pivot));
+            double left = 0.0;
+            for (size_t i = lo; i < mid; ++i) left += double(w[size_t(perm[i])]);
+            if (need <= left) {
+                hi = mid;
+            } else if (need <= left + double(w[size_t(pivot)])) {
+                need -= left;
+                lo = mid;
+                hi = mid + 1;
+            } else {
+                need -= left + double(w[size_t(pivot)]);
+                lo = mid + 1;
+            }
+        }
+        int64_t m = int64_t(lo) + (lo < n && need > 0.5 * double(w[size_t(perm[lo])]) ? 1 : 0);
+        m = std::clamp<int64_t>(m, least, int64_t(n) - least);
+        // perm is partitioned about position m (every step kept the smaller keys first).
+        apply(b, perm);
+        return m;
+    }
+
     // The pieces of points[b, e): each point's label (0.., by first point) in `label`, through the
     // graph's links that stay inside the range; returns their sizes.
     std::vector<int64_t> pieces(int64_t b, int64_t e, std::vector<int32_t>& label) const {
@@ -304,24 +357,33 @@ struct Builder {
     // Splits `id` into children c0 and c0 + 1 holding `left_count` and the rest of its samples.
     // `cov`: the node's covariance when already known (adaptive mode only).
     // With `used` >= 0, only the first `used` samples take part (the rest stay last, in child 1).
+    // With weights, child 0 gets the share left_count / (its samples) of their weight instead,
+    // and at least `least` samples, as child 1 does.
     void split(int32_t id, int64_t left_count, int exclude_axis, int32_t c0, int32_t left_tiles, int32_t right_tiles,
-               const Eigen::Matrix3d* cov = nullptr, int64_t used = -1) {
+               const Eigen::Matrix3d* cov = nullptr, int64_t used = -1, int64_t least = 1) {
         const int64_t b = tree.nodes[size_t(id)].begin;
         const int64_t e = used >= 0 ? b + used : tree.nodes[size_t(id)].end;
-        const int64_t m = b + left_count;
         const int32_t frame = tree.nodes[size_t(id)].frame;
         int axis;
+        int64_t count = left_count;
+        const double target = options.weights ? range_weight(b, e) * double(left_count) / double(e - b) : 0.0;
+        const auto cut = [&](const auto& key) {
+            if (options.weights)
+                count = select_weighted(b, e, key, target, std::min(least, (e - b) / 2));
+            else
+                select(b, b + left_count, e, key);
+        };
         if (frame < 0) {
             axis = largest_variance_axis(points, b, e, exclude_axis);
-            select(b, m, e, [axis](const Vec3f& p) { return p[axis]; });
+            cut([axis](const Vec3f& p) { return p[axis]; });
         } else {
             const Eigen::Matrix3d& R = slots[size_t(frame)];
             axis = cov ? frame_axis(*cov, R, exclude_axis) : frame_axis(frame_variances(b, e, R), exclude_axis);
             const Vec3f u = R.col(axis).cast<float>();
             const float ux = u.x(), uy = u.y(), uz = u.z();
-            select(b, m, e, [ux, uy, uz](const Vec3f& p) { return p.x() * ux + p.y() * uy + p.z() * uz; });
+            cut([ux, uy, uz](const Vec3f& p) { return p.x() * ux + p.y() * uy + p.z() * uz; });
         }
-        split_at(id, left_count, axis, c0, left_tiles, right_tiles);
+        split_at(id, count, axis, c0, left_tiles, right_tiles);
     }
 
     // Adaptive mode: the root always, and nodes down to align_depth when their inherited axes
@@ -369,8 +431,10 @@ struct Builder {
             // By piece: tiles in proportion to the samples, at least one (and 4 samples per tile) each.
             const int64_t lo = std::max<int64_t>(1, node.tiles - (n - piece) / 4);
             const int64_t hi = std::min<int64_t>(node.tiles - 1, piece / 4);
+            const double piece_share = piece > 0 ? range_weight(node.begin, node.begin + piece) /
+                                                     range_weight(node.begin, node.end) : 0.0;
             const int64_t share = piece > 0 && lo <= hi
-                ? std::min(hi, std::max(lo, int64_t(std::llround(double(node.tiles) * double(piece) / double(n)))))
+                ? std::min(hi, std::max(lo, int64_t(std::llround(double(node.tiles) * piece_share))))
                 : 0;
             if (share >= 1 && share <= node.tiles - 1 && 4 * share <= piece && 4 * (node.tiles - share) <= n - piece) {
                 left = int32_t(share);
@@ -378,7 +442,12 @@ struct Builder {
                 split_at(t.id, piece, kPieceSplit, t.first_child, left, right);
             } else {
                 // Quantile split: each child keeps its share of the samples (at least 4 per tile).
-                split(t.id, n * left / node.tiles, -1, t.first_child, left, right, known);
+                split(t.id, n * left / node.tiles, -1, t.first_child, left, right, known, -1, 4 * int64_t(right));
+                if (options.weights) {  // both children need 4 samples per tile
+                    const int64_t got = tree.nodes[size_t(t.first_child)].end - node.begin;
+                    if (got < 4 * int64_t(left))
+                        split_at(t.id, 4 * int64_t(left), tree.nodes[size_t(t.id)].axis, t.first_child, left, right);
+                }
             }
             // Child 0's descendants follow both children; child 1's follow child 0's 8 left - 2.
             const Task a{t.first_child, t.first_child + 2, t.tile, 2 * t.slot, t.depth + 1};
@@ -400,19 +469,21 @@ struct Builder {
         tree.tile_nodes[size_t(t.tile)] = t.id;
         const int64_t largest = largest_first(node.begin, node.end);
         const int64_t used = largest >= 4 ? largest : n;
-        split(t.id, used / 2, -1, t.first_child, 0, 0, used == n ? known : nullptr, used);
+        split(t.id, used / 2, -1, t.first_child, 0, 0, used == n ? known : nullptr, used, 2);
         const int tile_axis = tree.nodes[size_t(t.id)].axis;
+        const int64_t first_pair = tree.nodes[size_t(t.first_child)].end - node.begin;
         for (int c = 0; c < 2; ++c) {
             const int32_t pair = t.first_child + c;
-            const int64_t pair_used = c == 0 ? used / 2 : used - used / 2;
+            const int64_t pair_used = c == 0 ? first_pair : used - first_pair;
             const int32_t leaf0 = t.first_child + 2 + 2 * c;
-            split(pair, pair_used / 2, tile_axis, leaf0, 0, 0, nullptr, pair_used);
+            split(pair, pair_used / 2, tile_axis, leaf0, 0, 0, nullptr, pair_used, 1);
+            const int64_t first_leaf = tree.nodes[size_t(leaf0)].end - tree.nodes[size_t(leaf0)].begin;
             for (int l = 0; l < 2; ++l) {
                 const size_t slot = size_t(4 * t.tile + 2 * c + l);
                 tree.leaves[slot] = leaf0 + l;
                 if (!options.graph) continue;
                 const KdNode& leaf = tree.nodes[size_t(leaf0 + l)];
-                const int64_t own = c == 1 && l == 1 ? pair_used - pair_used / 2 : leaf.end - leaf.begin;
+                const int64_t own = c == 1 && l == 1 ? pair_used - first_leaf : leaf.end - leaf.begin;
                 tree.leaf_samples[slot] = largest_first(leaf.begin, leaf.begin + own);
             }
         }
@@ -505,6 +576,8 @@ KdTree build_kdtree(std::vector<Vec3f>& points, int64_t tiles, const KdTreeOptio
         builder.align_depth = std::min({options.align_depth, kMaxAlignDepth, tree_depth_above_tiles(tiles)});
         builder.slots.assign((size_t(1) << (builder.align_depth + 1)) - 1, Eigen::Matrix3d::Identity());
     }
+    if (options.weights && (!options.graph || options.weights->size() != points.size()))
+        throw InvalidInput("build_kdtree: weights need the sample graph and one weight per point");
     if (options.graph) {
         if (options.graph->size() != points.size())
             throw InvalidInput("build_kdtree: the sample graph must have one node per point");

@@ -89,6 +89,9 @@ struct KdTreeOptions {
     //! Splits nodes by piece of surface (see "Pieces" above): the symmetric graph over the points
     //! in their order at the call. Must outlive the call.
     const SampleGraph* graph = nullptr;
+    //! With a graph: #P weights (curvature_weights, in the points' order at the call): splits go
+    //! at weighted quantiles and pieces get tiles by weight, so heavier regions get more leaves.
+    const std::vector<float>* weights = nullptr;
 };
 
 //! True when `id` is an alignment node: it has a frame that its parent does not share.

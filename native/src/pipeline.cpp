@@ -11,6 +11,7 @@
 #include "mesh_check.h"
 #include "orientation.h"
 #include "reconnect.h"
+#include "self_intersection.h"
 #include "singularity.h"
 #include "smoothing.h"
 #include "subdivision.h"
@@ -177,7 +178,9 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         final_base_faces = base_faces > 0 ? std::min(base_faces, 4 * tiles - 2) : 4 * tiles - 2;
         // Not when keeping the flow: there the frames already lay the quads along the shape, and the
         // extra collapses cut across that flow (bent tube: 84% of the edges aligned fell to 64%).
-        const double margin = keep_flow ? 0.0 : kSimplifyMargin;
+        // Nor along the surface: collapsing a finer base undoes where its construction put the
+        // vertices (CGAL's fandisk, quality preset: Hausdorff 3.5% with the margin, 1.4% without).
+        const double margin = keep_flow || options.surface_adjacency ? 0.0 : kSimplifyMargin;
         tiles = std::min(report.points / 4, std::max(tiles, int64_t(std::ceil(double(tiles) * (1.0 + margin)))));
     }
 
@@ -200,7 +203,14 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     tree_options.adaptive = options.adaptive;
     tree_options.align_depth = options.align_depth;
     tree_options.threads = options.threads;
-    if (options.surface_adjacency) tree_options.graph = &graph;
+    std::vector<float> weights;
+    if (options.surface_adjacency) {
+        tree_options.graph = &graph;
+        // Curved and thin parts get more of the fixed tile budget: a leaf would bend by at most
+        // half a radian, and no region gets more than 8 times its share by area.
+        weights = curvature_weights(tree_points, graph, tiles, 0.5, 8.0);
+        tree_options.weights = &weights;
+    }
     const KdTree tree = build_kdtree(tree_points, tiles, tree_options, &progress);
     clock.end();
 
@@ -317,14 +327,18 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     };
     if (options.untangle) {
         clock.begin("untangle");
+        const std::vector<Vec3> before = mesh.vertices;
         untangle_mesh();
+        revert_new_intersections(mesh, before);
         clock.end();
     }
     if (options.smooth_iterations > 0) {
         clock.begin("smoothing");
         SmoothingOptions so;
         so.iterations = options.smooth_iterations;
+        const std::vector<Vec3> before = mesh.vertices;
         report.smoothing_reverted = smooth_constrained(mesh, *surface, bounds, so, &progress).reverted;
+        revert_new_intersections(mesh, before);
         clock.end();
     }
     if (options.subdivision_levels > 0) {
@@ -334,6 +348,7 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
             report.warnings.push_back("OpenSubdiv refused the mesh; it is returned without subdivision");
         } else {
             mesh = std::move(refined);
+            const std::vector<Vec3> limit = mesh.vertices;
             if (options.project_subdivision) {
                 for (int round = 0; round < 3; ++round)  // MLS projection converges in a few steps
                     report.subdivision_reverted += project_onto_samples(mesh, *surface, 1.0, &progress).reverted;
@@ -348,6 +363,7 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
                     report.smoothing_reverted +=
                         smooth_constrained(mesh, *surface, std::vector<Box3>(mesh.vertices.size()), so, &progress).reverted;
                 }
+                revert_new_intersections(mesh, limit);
             }
         }
         clock.end();
@@ -356,8 +372,10 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     if (options.repair_corners) {
         clock.begin("corners");
         const OrientedSamples& o = oriented_once();
+        const std::vector<Vec3> before = mesh.vertices;
         const CornerRepairStats c = repair_corners(
             mesh, *surface, reference_normals(mesh, o.points, o.normals, uo.reference_neighbors), CornerRepairOptions(), &progress);
+        revert_new_intersections(mesh, before);
         report.corners_bad_before = c.bad_before;
         report.corners_bad_after = c.bad_after;
         clock.end();
@@ -368,10 +386,12 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         // surface: pleats whose middle band is not folded. Each pass is kept only if it is better,
         // and both together leave the samples at most 5% farther.
         const double max_mean = 1.05 * unfold_check_distance(*surface, mesh);
+        const std::vector<Vec3> before = mesh.vertices;
         for (const double steep : {0.0, kSteepCosine})
             if (count_bad_quads(mesh) > 0)
                 unfold_pleats(mesh, *surface, oriented_once(), uo, steep, max_mean, options.repair_corners, report,
                               progress);
+        revert_new_intersections(mesh, before);
         clock.end();
     }
     // Last, what moving vertices left: bad quads whose connectivity forces them (reconnect.h). Clean

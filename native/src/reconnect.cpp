@@ -1,5 +1,7 @@
 #include "reconnect.h"
 
+#include "self_intersection.h"
+
 #include "corners.h"
 #include "edge_rotation.h"
 #include "exceptions.h"
@@ -107,6 +109,7 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
     stats.bad_before = stats.bad_after = count_bad_quads(mesh);
     if (stats.bad_before == 0 || mesh.quads.size() <= 6 || oriented.points.empty()) return stats;
     const MeshCheck check_before = check_mesh(mesh);
+    int64_t intersections = count_self_intersections(mesh).count;
     References refs(oriented, options.reference_neighbors);
     std::vector<Vec3> reference = refs.all(mesh, refs.sign);
     int64_t folded = stats.folded = count_folded(mesh, reference);
@@ -170,6 +173,9 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
                 std::vector<Vec3> r = refs.all(t.mesh, turn);
                 const int64_t now_folded = count_folded(t.mesh, r);
                 if (now_folded > folded || !same_topology(check_before, check_mesh(t.mesh))) continue;
+                // No more self-intersections (issue 23: refused as folds are).
+                const int64_t crossings = count_self_intersections(t.mesh).count;
+                if (crossings > intersections) continue;
                 double change = 0.0;
                 if (bounded) {
                     const std::vector<Vec3f> local = samples_near_change(check_samples, mesh, t.mesh);
@@ -178,6 +184,7 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
                     if (mean + change > max_mean) continue;
                 }
                 mean += change;
+                intersections = crossings;
                 mesh = std::move(t.mesh);
                 reference = std::move(r);
                 refs.sign = turn;

@@ -346,4 +346,36 @@ SelfIntersections count_self_intersections(const Vec3* vertices, int64_t num_ver
     return count_self_intersections(FaceIntersectionIndex(vertices, num_vertices, triangles, num_triangles), options);
 }
 
+int64_t revert_new_intersections(Mesh& mesh, const std::vector<Vec3>& before) {
+    SelfIntersectionOptions so;
+    so.list_pairs = true;
+    const std::vector<FacePair> known =
+        count_self_intersections(before.data(), int64_t(before.size()), mesh.quads.data(), int64_t(mesh.quads.size()), so).pairs;
+    int64_t reverted = 0;
+    // Each round puts back every moved vertex of the new pairs' faces; the rounds end when none
+    // is left, or, past kRounds (never expected), with every vertex back.
+    constexpr int kRounds = 32;
+    for (int round = 0;; ++round) {
+        const SelfIntersections now = count_self_intersections(mesh, so);
+        bool any = false;
+        for (const FacePair& p : now.pairs) {
+            if (std::binary_search(known.begin(), known.end(), p)) continue;
+            for (int32_t f : p)
+                for (int32_t v : mesh.quads[size_t(f)])
+                    if (mesh.vertices[size_t(v)] != before[size_t(v)]) {
+                        mesh.vertices[size_t(v)] = before[size_t(v)];
+                        ++reverted;
+                        any = true;
+                    }
+        }
+        if (!any) break;
+        if (round == kRounds) {
+            for (size_t v = 0; v < before.size(); ++v) reverted += mesh.vertices[v] != before[v];
+            mesh.vertices = before;
+            break;
+        }
+    }
+    return reverted;
+}
+
 }  // namespace scanquad

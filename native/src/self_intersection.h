@@ -109,6 +109,12 @@ SelfIntersections count_self_intersections(const Vec3* vertices, int64_t num_ver
 SelfIntersections count_self_intersections(const Vec3* vertices, int64_t num_vertices, const Triangle* triangles,
                                            int64_t num_triangles, const SelfIntersectionOptions& options = {});
 
+//! For a stage that moves vertices (issue 23: self-intersections refused as folds are): the
+//! vertices of the faces of every pair that intersects in `mesh` but not with the positions
+//! `before` (#V, the same quads) go back to `before`, until no such pair is left (at worst every
+//! vertex goes back). Returns the vertices put back.
+int64_t revert_new_intersections(Mesh& mesh, const std::vector<Vec3>& before);
+
 inline SelfIntersections count_self_intersections(const Mesh& mesh, const SelfIntersectionOptions& options = {}) {
     return count_self_intersections(mesh.vertices.data(), int64_t(mesh.vertices.size()), mesh.quads.data(),
                                     int64_t(mesh.quads.size()), options);

@@ -127,7 +127,38 @@ double SampleSurface::nearest_distance(const Vec3& p) const {
     return d2.empty() ? 0.0 : std::sqrt(d2[0]);
 }
 
-bool SampleSurface::project(const Vec3& p, Vec3& out, Vec3* normal) const {
+namespace {
+
+// The weighted plane of samples idx (weights w): centroid c and the covariance's eigen frame.
+bool weighted_plane(const std::vector<Vec3f>& samples, const std::vector<uint32_t>& idx, const std::vector<double>& w,
+                    Vec3& c, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& eig) {
+    c = Vec3::Zero();
+    double wsum = 0.0;
+    for (size_t i = 0; i < idx.size(); ++i) {
+        c += w[i] * samples[idx[i]].cast<double>();
+        wsum += w[i];
+    }
+    if (!(wsum > 0.0)) return false;
+    c /= wsum;
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (size_t i = 0; i < idx.size(); ++i) {
+        const Vec3 d = samples[idx[i]].cast<double>() - c;
+        cov += w[i] * d * d.transpose();
+    }
+    eig.compute(cov);
+    if (eig.info() != Eigen::Success) return false;
+    const Vec3 ev = eig.eigenvalues();
+    return ev[1] > 1e-12 * ev[2];  // collinear samples: no plane
+}
+
+// Two sheets: the largest gap between the samples' sorted offsets along the plane's normal is
+// wider than this share of the neighbourhood's radius, with at least kSheetSamples on each side.
+constexpr double kSheetGap = 0.25;
+constexpr size_t kSheetSamples = 5;
+
+}  // namespace
+
+bool SampleSurface::project(const Vec3& p, Vec3& out, Vec3* normal, const Vec3* side) const {
     out = p;
     std::vector<uint32_t> idx;
     std::vector<double> d2;
@@ -135,24 +166,42 @@ bool SampleSurface::project(const Vec3& p, Vec3& out, Vec3* normal) const {
     if (idx.size() < 3) return false;
     const double h2 = d2.back();
     if (!(h2 > 0.0)) return false;
-    Vec3 c = Vec3::Zero();
-    double wsum = 0.0;
     std::vector<double> w(idx.size());
-    for (size_t i = 0; i < idx.size(); ++i) {
-        w[i] = std::exp(-d2[i] / h2);
-        c += w[i] * samples_[idx[i]].cast<double>();
-        wsum += w[i];
+    for (size_t i = 0; i < idx.size(); ++i) w[i] = std::exp(-d2[i] / h2);
+    Vec3 c;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+    if (!weighted_plane(samples_, idx, w, c, eig)) return false;
+    if (side && side->squaredNorm() > 0.0 && idx.size() >= 2 * kSheetSamples) {
+        const Vec3 n0 = eig.eigenvectors().col(0);
+        std::vector<std::pair<double, size_t>> z(idx.size());
+        for (size_t i = 0; i < idx.size(); ++i) z[i] = {n0.dot(samples_[idx[i]].cast<double>() - c), i};
+        std::sort(z.begin(), z.end());
+        size_t cut = 0;
+        double gap = 0.0;
+        for (size_t i = kSheetSamples; i + kSheetSamples <= z.size(); ++i)
+            if (z[i].first - z[i - 1].first > gap) {
+                gap = z[i].first - z[i - 1].first;
+                cut = i;
+            }
+        if (cut > 0 && gap > kSheetGap * std::sqrt(h2)) {
+            // The sheet farther along `side`: the upper group when n0 agrees with it.
+            const bool upper = n0.dot(*side) > 0.0;
+            std::vector<uint32_t> keep_idx;
+            std::vector<double> keep_w;
+            for (size_t k = upper ? cut : 0; k < (upper ? z.size() : cut); ++k) {
+                keep_idx.push_back(idx[z[k].second]);
+                keep_w.push_back(w[z[k].second]);
+            }
+            Vec3 c2;
+            Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig2;
+            if (weighted_plane(samples_, keep_idx, keep_w, c2, eig2)) {
+                idx.swap(keep_idx);
+                w.swap(keep_w);
+                c = c2;
+                eig = eig2;
+            }
+        }
     }
-    c /= wsum;
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    for (size_t i = 0; i < idx.size(); ++i) {
-        const Vec3 d = samples_[idx[i]].cast<double>() - c;
-        cov += w[i] * d * d.transpose();
-    }
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
-    if (eig.info() != Eigen::Success) return false;
-    const Vec3 ev = eig.eigenvalues();
-    if (!(ev[1] > 1e-12 * ev[2])) return false;  // collinear samples: no plane
     const Vec3 n = eig.eigenvectors().col(0);
     out = p - n.dot(p - c) * n;
     if (normal) *normal = n;
@@ -246,7 +295,7 @@ SmoothingStats smooth_constrained(Mesh& mesh, const SampleSurface& surface, cons
     // measure the benchmarks report (surface_distance), on at most kFinalCheckSamples samples.
     const std::vector<Vec3f> check = even_subsample(surface.samples(), kFinalCheckSamples);
     const Mesh original = mesh;
-    std::vector<Vec3> shift(nv), target(nv);
+    std::vector<Vec3> shift(nv), target(nv), side(nv);
     std::vector<uint8_t> poor(nv);
     for (int it = 0; it < options.iterations; ++it) {
         const std::vector<Vec3>& v = mesh.vertices;
@@ -269,6 +318,7 @@ SmoothingStats smooth_constrained(Mesh& mesh, const SampleSurface& surface, cons
                 d -= n.dot(d) * n;
             }
             shift[i] = d;
+            side[i] = n;
         }
         // Vertices of poorly shaped faces (a corner off by more than 30 degrees from straight/flat).
         std::fill(poor.begin(), poor.end(), 0);
@@ -285,7 +335,7 @@ SmoothingStats smooth_constrained(Mesh& mesh, const SampleSurface& surface, cons
             for (size_t i = 0; i < nv; ++i) {
                 const double s = (t.all || poor[i]) ? t.scale : 0.0;
                 Vec3 projected;
-                surface.project(v[i] + s * shift[i], projected);
+                surface.project(v[i] + s * shift[i], projected, nullptr, &side[i]);
                 if (i < bounds.size() && !bounds[i].isEmpty())
                     projected = projected.cwiseMax(bounds[i].min()).cwiseMin(bounds[i].max());
                 target[i] = projected.allFinite() ? projected : v[i];

@@ -28,7 +28,11 @@ public:
     //! `p` projected onto the local fit of its k nearest samples; `normal` (if given) gets the
     //! fit's unit normal (unsigned). Returns false, leaving `out` = `p`, when the fit is
     //! degenerate (fewer than 3 samples, or all of them on one line).
-    bool project(const Vec3& p, Vec3& out, Vec3* normal = nullptr) const;
+    //! With `side` (the outward normal of the surface being projected, at p): where the samples
+    //! form two sheets (a part thinner than the neighbourhood: their offsets along the fit's normal
+    //! fall into two groups a gap apart), only the sheet farther along `side` is fitted, so the
+    //! two sides of an ear or a fin are projected each onto its own.
+    bool project(const Vec3& p, Vec3& out, Vec3* normal = nullptr, const Vec3* side = nullptr) const;
 
     //! Distance from `p` to its nearest sample.
     double nearest_distance(const Vec3& p) const;

@@ -104,10 +104,17 @@ ProjectionStats project_onto_samples(Mesh& mesh, const SampleSurface& surface, d
             edge_count[size_t(a)] += 2;  // each edge is seen from both of its faces
             edge_count[size_t(b)] += 2;
         }
+    // Each vertex's outward side (its faces' normals summed): a thin part's sheets stay apart.
+    std::vector<Vec3> side(nv, Vec3::Zero());
+    for (const Quad& q : mesh.quads) {
+        const Vec3 n = (mesh.vertices[size_t(q[2])] - mesh.vertices[size_t(q[0])])
+                           .cross(mesh.vertices[size_t(q[3])] - mesh.vertices[size_t(q[1])]);
+        for (int32_t v : q) side[size_t(v)] += n;
+    }
     std::vector<Vec3> target = mesh.vertices;
     for (size_t v = 0; v < nv; ++v) {
         Vec3 p;
-        if (!surface.project(mesh.vertices[v], p) || !p.allFinite()) continue;
+        if (!surface.project(mesh.vertices[v], p, nullptr, &side[v]) || !p.allFinite()) continue;
         const double limit = max_move * edge_sum[v] / double(std::max(1, edge_count[v]));
         Vec3 d = p - mesh.vertices[v];
         const double len = d.norm();

@@ -3,8 +3,10 @@
 #include "knn.h"
 #include "parallel.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 
 namespace scanquad {
 
@@ -64,6 +66,57 @@ SampleGraph sample_graph(const std::vector<Vec3f>& points, const SampleGraphOpti
     return from_pairs(n, pairs);
 }
 
+std::vector<float> curvature_weights(const std::vector<Vec3f>& points, const SampleGraph& graph, int64_t tiles,
+                                     double bend, double max_weight) {
+    const size_t n = points.size();
+    std::vector<float> weight(n, 1.0f);
+    if (n < 8 || tiles < 1) return weight;
+    std::vector<Vec3> normal(n, Vec3::Zero());
+    double link_sum = 0.0;
+    int64_t links = 0;
+    for (size_t i = 0; i < n; ++i) {
+        const Vec3 p = points[i].cast<double>();
+        Vec3 mean = p;
+        for (const int32_t* t = graph.begin(i); t != graph.end(i); ++t) mean += points[size_t(*t)].cast<double>();
+        const double m = double(graph.end(i) - graph.begin(i) + 1);
+        if (m < 4) continue;
+        mean /= m;
+        Eigen::Matrix3d cov = (p - mean) * (p - mean).transpose();
+        for (const int32_t* t = graph.begin(i); t != graph.end(i); ++t) {
+            const Vec3 d = points[size_t(*t)].cast<double>() - mean;
+            cov += d * d.transpose();
+            link_sum += (points[size_t(*t)].cast<double>() - p).norm();
+            ++links;
+        }
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+        eig.computeDirect(cov);
+        if (eig.info() == Eigen::Success && eig.eigenvalues()(1) > 0.0) normal[i] = eig.eigenvectors().col(0).normalized();
+    }
+    if (links == 0) return weight;
+    // The leaves' spacing at uniform weights: the samples' spacing (their mean link) times the
+    // square root of the samples per leaf.
+    const double spacing = link_sum / double(links) * std::sqrt(double(n) / double(4 * tiles));
+    std::vector<double> k(n, 0.0);
+    for (size_t i = 0; i < n; ++i) {
+        double sum = 0.0;
+        int count = 0;
+        for (const int32_t* t = graph.begin(i); t != graph.end(i); ++t) {
+            const double d = (points[size_t(*t)] - points[i]).cast<double>().norm();
+            if (!(d > 0.0) || normal[i].isZero() || normal[size_t(*t)].isZero()) continue;
+            sum += normal[i].cross(normal[size_t(*t)]).norm() / d;  // unsigned normals: the sine of their angle
+            ++count;
+        }
+        k[i] = count ? sum / count : 0.0;
+    }
+    for (size_t i = 0; i < n; ++i) {
+        double sum = k[i];
+        for (const int32_t* t = graph.begin(i); t != graph.end(i); ++t) sum += k[size_t(*t)];
+        const double smooth = sum / double(graph.end(i) - graph.begin(i) + 1);
+        weight[i] = float(std::clamp(smooth * spacing / bend, 1.0, max_weight));
+    }
+    return weight;
+}
+
 SampleGraph renumber(const SampleGraph& graph, const std::vector<int32_t>& order) {
     const size_t n = graph.size();
     std::vector<int32_t> position(n);
@@ -99,8 +152,25 @@ LeafAdjacency leaf_adjacency(const SampleGraph& graph, const KdTree& tree) {
     for (size_t v = 0; v < leaves; ++v) {
         const KdNode& node = tree.nodes[size_t(tree.leaves[v])];
         const int64_t end = tree.leaf_samples.empty() ? node.end : node.begin + tree.leaf_samples[v];
-        for (int64_t p = node.begin; p < end; ++p) leaf_of[size_t(p)] = int32_t(v);  // crumbs: of no leaf
+        for (int64_t p = node.begin; p < end; ++p) leaf_of[size_t(p)] = int32_t(v);
     }
+    // Crumbs (samples of no leaf's largest piece) take the leaf of the nearest labelled sample
+    // along the graph (breadth first, in sample order), so the surface they cover still joins the
+    // leaves about it.
+    std::vector<int32_t> frontier, next;
+    for (size_t p = 0; p < graph.size(); ++p)
+        if (leaf_of[p] >= 0) frontier.push_back(int32_t(p));
+    if (frontier.size() < graph.size())
+        while (!frontier.empty()) {
+            next.clear();
+            for (int32_t p : frontier)
+                for (const int32_t* t = graph.begin(size_t(p)); t != graph.end(size_t(p)); ++t)
+                    if (leaf_of[size_t(*t)] < 0) {
+                        leaf_of[size_t(*t)] = leaf_of[size_t(p)];
+                        next.push_back(*t);
+                    }
+            frontier.swap(next);
+        }
     std::vector<std::pair<int32_t, int32_t>> pairs;
     for (size_t p = 0; p < graph.size(); ++p) {
         const int32_t a = leaf_of[p];

@@ -35,6 +35,16 @@ struct SampleGraph {
 //! the other's k nearest). Deterministic for any thread count.
 SampleGraph sample_graph(const std::vector<Vec3f>& points, const SampleGraphOptions& options = {});
 
+//! Sampling weights for a tree of `tiles` tiles over the #P `points` (issue 23: with a fixed face
+//! budget, the extra tiles go where the shape is thin or curved, not to flat regions): each
+//! point's normal is fitted to it and its graph neighbours, its curvature k is the mean turn of
+//! the normals to its neighbours per unit of distance (averaged once over its neighbours), and its
+//! weight is max(1, min(max_weight, k e / bend)), e the leaves' spacing the tiles give at uniform
+//! weights. The tree splits at weighted quantiles (KdTreeOptions::weights), so a region's share
+//! of leaves grows with its curvature once a leaf would bend by more than `bend` radians.
+std::vector<float> curvature_weights(const std::vector<Vec3f>& points, const SampleGraph& graph, int64_t tiles,
+                                     double bend = 0.5, double max_weight = 8.0);
+
 //! The same graph with its points renumbered: point i of the result is point order[i] of `graph`
 //! (`order`: a permutation of 0..#P-1, as the kd-tree leaves it).
 SampleGraph renumber(const SampleGraph& graph, const std::vector<int32_t>& order);
@@ -42,7 +52,8 @@ SampleGraph renumber(const SampleGraph& graph, const std::vector<int32_t>& order
 //! Leaf adjacency: a symmetric graph over the #4T leaf vertices (vertex i is tree.leaves[i]) of a
 //! tree built over the points of `graph` (in the tree's order): vertices are linked when a link of
 //! `graph` joins a sample of one leaf to a sample of the other (of its largest piece, with
-//! tree.leaf_samples); `weights` (one per target) counts those links.
+//! tree.leaf_samples; the other samples count for the leaf nearest along the graph); `weights`
+//! (one per target) counts those links.
 struct LeafAdjacency {
     SampleGraph graph;
     std::vector<int32_t> weights;
