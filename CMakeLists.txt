@@ -92,7 +92,8 @@ pybind11_add_module(scanquad_native
   native/python/bind_pipeline.cpp
   native/python/bind_check.cpp
   native/python/bind_optimisation.cpp
-  native/python/bind_io.cpp)
+  native/python/bind_io.cpp
+  native/python/bind_density.cpp)
 target_link_libraries(scanquad_native PRIVATE scanquad_core)
 set_target_properties(scanquad_native PROPERTIES UNITY_BUILD ${SCANQUAD_UNITY} UNITY_BUILD_BATCH_SIZE 0)
 target_compile_options(scanquad_native PRIVATE ${SCANQUAD_WARNINGS})

@@ -20,3 +20,8 @@ def check_mesh(vertices: np.ndarray, quads: np.ndarray) -> dict[str, Any]:
 
 def mesh_quality(points: np.ndarray, vertices: np.ndarray, quads: np.ndarray, folds: bool = ...) -> dict[str, Any]:
     """points: #P by 3, vertices: #V by 3 float64; quads: #F by 4 int32. Returns the figures' dict."""
+
+def surface_area(points: np.ndarray) -> dict[str, Any]:
+    """points: #P by 3 float64. Returns area (of the pieces topology "auto" keeps, from the cells
+    their samples occupy), pieces (each one's area), spacing (the median spacing) and debris_points,
+    in the points' units."""

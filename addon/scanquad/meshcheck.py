@@ -60,9 +60,54 @@ def check_polygons(vertices, corners, sizes) -> dict:
         "faces": n_f,
         "edges": n_e,
         "boundary_edges": int(np.sum(edge_use == 1)),
+        "boundary_loops": boundary_loops(corner_v, sizes, len(v)),
+        "consistently_oriented": directed_unique,
+        "points": len(v),
         "face_sizes": {int(k): int(c) for k, c in zip(*np.unique(sizes, return_counts=True))},
         "checked_by": "numpy",
     }
+
+
+def open_figures(corners, sizes, vertex_count) -> dict:
+    """What tells an open mesh apart: boundary_loops, consistently_oriented (no edge used twice in
+    the same direction: the faces agree on a side, holes or not) and points (the vertex count,
+    used by faces or not)."""
+    corner_v = np.asarray(corners, dtype=np.int64).ravel()
+    sizes = np.asarray(sizes, dtype=np.int64).ravel()
+    if len(sizes):
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        nxt = np.arange(len(corner_v)) + 1
+        nxt[starts + sizes - 1] = starts
+        directed = corner_v * max(int(vertex_count), 1) + corner_v[nxt]
+        consistent = len(np.unique(directed)) == len(directed)
+    else:
+        consistent = False
+    return {"boundary_loops": boundary_loops(corner_v, sizes, vertex_count),
+            "consistently_oriented": consistent, "points": int(vertex_count)}
+
+
+def boundary_loops(corners, sizes, vertex_count) -> int:
+    """The number of holes of a polygon mesh: connected chains of edges used by one face only.
+
+    corners: #C vertex indices, the faces' corners one face after another; sizes: #F corner counts.
+    """
+    corner_v = np.asarray(corners, dtype=np.int64).ravel()
+    sizes = np.asarray(sizes, dtype=np.int64).ravel()
+    if not len(sizes):
+        return 0
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    nxt = np.arange(len(corner_v)) + 1
+    nxt[starts + sizes - 1] = starts
+    a, b = corner_v, corner_v[nxt]
+    nv = max(int(vertex_count), 1)
+    keys, first, counts = np.unique(np.minimum(a, b) * nv + np.maximum(a, b), return_index=True,
+                                    return_counts=True)
+    once = first[counts == 1]
+    if not len(once):
+        return 0
+    on_boundary = np.zeros(nv, dtype=bool)
+    on_boundary[a[once]] = on_boundary[b[once]] = True
+    return _components(nv, a[once], b[once], on_boundary)
 
 
 def _signed_volume(v, corner_v, starts, sizes):

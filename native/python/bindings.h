@@ -7,5 +7,6 @@ void bind_pipeline(pybind11::module_& m);
 void bind_check(pybind11::module_& m);
 void bind_optimisation(pybind11::module_& m);
 void bind_io(pybind11::module_& m);
+void bind_density(pybind11::module_& m);
 
 }  // namespace scanquad::python
