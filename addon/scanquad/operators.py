@@ -4,6 +4,10 @@ Geometry moves with foreach_get/foreach_set and numpy. In the UI the native work
 Python thread polled by a modal timer; the thread never touches bpy, its progress callback only
 stores (stage, fraction) and returns the cancel flag. In background mode, and on redo from the
 Adjust Last Operation panel, the same work runs synchronously in execute().
+
+Each source is meshed in its world lengths (placement.metric_frame: a non-uniform scale does not
+stretch the quads), and its result gets the source's transform (its world matrix where
+constraints move it), re-centred on the cloud when the cloud lies far from its origin.
 """
 
 import json
@@ -13,8 +17,9 @@ import time
 import bpy
 import numpy as np
 from bpy.props import BoolProperty
+from mathutils import Matrix
 
-from . import api, meshcheck, props
+from . import api, density, meshcheck, placement, progress, props
 
 POINT_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META", "POINTCLOUD"}
 _SAMPLE_SEED = 0
@@ -81,8 +86,10 @@ def _instanced_point_clouds(obj, depsgraph):
     return np.concatenate(chunks) if chunks else np.empty((0, 3))
 
 
-def object_points(obj, depsgraph, faces_mode="SAMPLE", sample_count=20000):
-    """#P by 3 points of the evaluated object (modifiers, geometry nodes) in its local space.
+def object_points(obj, depsgraph, faces_mode="SAMPLE", sample_count=20000, linear=None):
+    """#P by 3 points of the evaluated object (modifiers, geometry nodes) in its local space, or
+    mapped by the 3 by 3 ``linear`` (before a surface is sampled, so that samples spread evenly in
+    the mapped space).
 
     Raises ValueError with the reason when the object has no usable points.
     """
@@ -92,25 +99,29 @@ def object_points(obj, depsgraph, faces_mode="SAMPLE", sample_count=20000):
                          % ("an" if kind[:1] in "aeiou" else "a", kind))
     evaluated = obj.evaluated_get(depsgraph)
     if obj.type == "POINTCLOUD":
-        points = _vertex_array(evaluated.data.points)
+        points = _mapped(_vertex_array(evaluated.data.points), linear)
     else:
-        points = _mesh_points(evaluated, faces_mode, sample_count)
+        points = _mesh_points(evaluated, faces_mode, sample_count, linear)
     if len(points) == 0:
-        points = _instanced_point_clouds(obj, depsgraph)
+        points = _mapped(_instanced_point_clouds(obj, depsgraph), linear)
     if len(points) == 0:
         raise ValueError("it has no vertices")
     return points
 
 
-def _mesh_points(evaluated, faces_mode, sample_count):
+def _mapped(points, linear):
+    return points if linear is None else points.astype(np.float64) @ np.asarray(linear).T
+
+
+def _mesh_points(evaluated, faces_mode, sample_count, linear=None):
     data = evaluated.data
     if isinstance(data, bpy.types.Mesh) and (len(data.polygons) == 0 or faces_mode != "SAMPLE"):
-        return _vertex_array(data.vertices)  # the evaluated mesh itself: no copy
+        return _mapped(_vertex_array(data.vertices), linear)  # the evaluated mesh itself: no copy
     mesh = evaluated.to_mesh()
     try:
         if mesh is None:
             return np.empty((0, 3), dtype=np.float32)
-        co = _vertex_array(mesh.vertices)
+        co = _mapped(_vertex_array(mesh.vertices), linear)
         if len(mesh.polygons) and faces_mode == "SAMPLE":
             return _sample_surface(mesh, co, sample_count)
         return co
@@ -123,8 +134,8 @@ def _mesh_points(evaluated, faces_mode, sample_count):
 _LOOP_TOTAL_WRITABLE = not bpy.types.MeshPolygon.bl_rna.properties["loop_total"].is_readonly
 
 
-def mesh_from_quads(name, vertices, quads):
-    """A new mesh datablock from #V by 3 vertices and #F by 4 quads."""
+def mesh_from_quads(name, vertices, quads, smooth=False):
+    """A new mesh datablock from #V by 3 vertices and #F by 4 quads, shaded smooth or flat."""
     quads = np.ascontiguousarray(quads, dtype=np.int32).reshape(-1, 4)
     mesh = bpy.data.meshes.new(name)
     mesh.vertices.add(len(vertices))
@@ -135,6 +146,7 @@ def mesh_from_quads(name, vertices, quads):
     mesh.polygons.foreach_set("loop_start", np.arange(0, quads.size, 4, dtype=np.int32))
     if _LOOP_TOTAL_WRITABLE:  # Blender < 4.0 stores sizes; newer ones derive them
         mesh.polygons.foreach_set("loop_total", np.full(len(quads), 4, dtype=np.int32))
+    mesh.polygons.foreach_set("use_smooth", np.full(len(quads), bool(smooth)))
     mesh.update(calc_edges=True)
     return mesh
 
@@ -148,10 +160,15 @@ def mesh_arrays(mesh):
     return _vertex_array(mesh.vertices), corners, sizes
 
 
-def add_result_object(context, source, vertices, quads):
-    """"<source>_quads" in the source's collections, with its parent and transform."""
+def add_result_object(context, source, vertices, quads, offset=(0.0, 0.0, 0.0), smooth=True):
+    """"<source>_quads" in the source's collections, with its parent and transform.
+
+    vertices are in the source's local space, relative to ``offset`` (3 numbers, local too): the
+    result's origin sits there. A source moved by constraints places its result by its world
+    matrix (which holds them); the others copy their transform as it is set.
+    """
     name = source.name + "_quads"
-    obj = bpy.data.objects.new(name, mesh_from_quads(name, vertices, quads))
+    obj = bpy.data.objects.new(name, mesh_from_quads(name, vertices, quads, smooth))
     collections = source.users_collection or (context.scene.collection,)
     for collection in collections:
         collection.objects.link(obj)
@@ -160,35 +177,68 @@ def add_result_object(context, source, vertices, quads):
     obj.parent_bone = source.parent_bone
     obj.matrix_parent_inverse = source.matrix_parent_inverse.copy()
     obj.rotation_mode = source.rotation_mode
-    obj.matrix_basis = source.matrix_basis.copy()
+    shift = Matrix.Translation([float(x) for x in offset])
+    if any(not constraint.mute for constraint in source.constraints):
+        obj.matrix_world = source.matrix_world @ shift
+    else:
+        obj.matrix_basis = source.matrix_basis @ shift
     return obj
+
+
+def find_object(pointer):
+    """The object whose as_pointer() is ``pointer`` (renamed or moved since), or None."""
+    return next((obj for obj in bpy.data.objects if obj.as_pointer() == pointer), None)
 
 
 # ------------------------------------------------------------------------ the work
 
 class Job:
-    """One source object: its points in, its mesh (or the reason it failed) out."""
+    """One source object: its points in, its mesh (or the reason it failed) out.
 
-    def __init__(self, name, points):
+    points: #P by 3 in the source's metric frame (its local axes, world lengths); to_local: 3 by 3,
+    back into its local space; pointer: the source's as_pointer(), to find it again however it
+    was renamed or moved; note: a warning about the source's own coordinates, or None.
+    """
+
+    def __init__(self, name, points, to_local=None, pointer=None, note=None):
         self.name = name
         self.points = points
+        self.count = len(points) if points is not None else 0
+        self.to_local = to_local
+        self.pointer = pointer
+        self.note = note
         self.mesh = None
         self.error = None
         self.seconds = 0.0
 
+    def local_vertices(self):
+        """(#V by 3 vertices in the source's local space relative to the offset, 3 offset)."""
+        vertices = self.mesh.vertices if self.to_local is None else self.mesh.vertices @ self.to_local.T
+        offset = placement.recentre_offset(vertices)
+        return vertices - offset, offset
+
 
 class Worker:
-    """Meshes the jobs one after another; run() on a thread or directly. No bpy in here."""
+    """Meshes the jobs one after another; run() on a thread or directly. No bpy in here.
 
-    def __init__(self, jobs, options):
+    density: (mode, value) of density.MODES, or None to use the options' own target_faces and
+    leaf_size; skipped: the objects that could not be read, as "name: reason" lines.
+    """
+
+    def __init__(self, jobs, options, density=None, skipped=()):
         self.jobs = jobs
         self.options = options
+        self.density = density
+        self.skipped = list(skipped)
         self.cancel = False
         self.cancelled = False
         self.index = 0
         self.stage = "starting"
         self.fraction = 0.0
         self.thread = None
+        self.run_progress = progress.RunProgress(
+            [job.count for job in jobs], options,
+            several_runs=density is not None and density[0] == "edge_length")
 
     def start(self):
         self.thread = threading.Thread(target=self.run, name="scanquad-worker", daemon=True)
@@ -200,10 +250,16 @@ class Worker:
     def progress(self, stage, fraction):
         self.stage = str(stage)
         self.fraction = float(fraction)
+        self.run_progress.update(stage, fraction)
         return not self.cancel
 
     def overall(self):
-        return min(1.0, (self.index + max(0.0, min(self.fraction, 1.0))) / max(len(self.jobs), 1))
+        """The whole run's fraction done, over every job; it never goes back."""
+        return self.run_progress.fraction
+
+    def finished(self):
+        """The jobs run to their end (meshed or failed), in order."""
+        return [job for job in self.jobs if job.mesh is not None or job.error is not None]
 
     def run(self):
         for index, job in enumerate(self.jobs):
@@ -211,30 +267,51 @@ class Worker:
                 self.cancelled = True
                 return
             self.index, self.stage, self.fraction = index, "starting", 0.0
+            self.run_progress.start_job(index)
             start = time.perf_counter()
             try:
-                job.mesh = api.quad_mesh(job.points, progress=self.progress, **self.options)
+                job.mesh = self._mesh(job)
             except api.Cancelled:
                 self.cancelled = True
                 return
             except Exception as exc:  # every native or validation error becomes a report
                 job.error = str(exc) or exc.__class__.__name__
+                if job.note:
+                    job.error += "; " + job.note
             job.seconds = time.perf_counter() - start
             job.points = None  # free the memory early
+            self.run_progress.finish_job()
+
+    def _mesh(self, job):
+        if self.density is None:
+            return api.quad_mesh(job.points, progress=self.progress, **self.options)
+        mode, value = self.density
+        return density.quad_mesh(job.points, mode, value, self.options, progress=self.progress)
 
 
 def collect_jobs(objects, depsgraph, settings):
     """([Job], [error lines]) for the objects: reading geometry happens here, on the main
-    thread."""
+    thread. Each job's points are in the source's metric frame (placement.metric_frame)."""
     jobs, errors = [], []
     for obj in objects:
         try:
-            points = object_points(obj, depsgraph, settings.faces_mode, settings.sample_count)
+            job = read_job(obj, depsgraph, settings)
         except ValueError as exc:
             errors.append("%s: %s" % (obj.name, exc))
             continue
-        jobs.append(Job(obj.name, points))
+        jobs.append(job)
     return jobs, errors
+
+
+def read_job(obj, depsgraph, settings):
+    """The Job of one object (raises ValueError when it has no usable points)."""
+    linear, to_local = placement.metric_frame(obj.evaluated_get(depsgraph).matrix_world)
+    if np.array_equal(linear, np.eye(3)):
+        linear = to_local = None  # the points as Blender holds them, float32, not copied
+    points = object_points(obj, depsgraph, settings.faces_mode, settings.sample_count, linear)
+    local = points if to_local is None else points @ to_local.T
+    note = placement.float32_precision_note(local)
+    return Job(obj.name, points, to_local, obj.as_pointer(), note)
 
 
 def native_problem():
@@ -275,7 +352,10 @@ def topology_text(report):
 
 def prepare_worker(context, holder, report, is_set=None):
     """A Worker for the selected objects (geometry read here, on the main thread), or None
-    when there is nothing to do; problems go to report(type_set, text)."""
+    when there is nothing to do; problems go to report(type_set, text). Clears the last run's
+    results. Objects that cannot be read are reported by finish_results (warnings when others
+    were meshed), or here as errors when none can be."""
+    LAST_RESULTS.clear()
     problem = native_problem()
     if problem:
         report({"ERROR"}, problem)
@@ -283,37 +363,49 @@ def prepare_worker(context, holder, report, is_set=None):
     depsgraph = context.evaluated_depsgraph_get()
     objects = sorted(context.selected_objects, key=lambda o: o.name)
     jobs, errors = collect_jobs(objects, depsgraph, holder)
-    for line in errors:
-        report({"ERROR"}, line)
     if not jobs:
+        for line in errors:
+            report({"ERROR"}, line)
         return None
-    return Worker(jobs, props.api_options(holder, is_set))
+    mode, value, unused = props.density_of(holder, is_set)
+    for line in unused:
+        report({"WARNING"}, line)
+    return Worker(jobs, props.api_options(holder, is_set), (mode, value), errors)
 
 
-def finish_results(context, worker, report):
-    """Add "<name>_quads" for every job that succeeded, report a line per object, select the
-    results. Returns the operator's result set."""
-    results = []
+def finish_results(context, worker, report, smooth=True):
+    """Add "<name>_quads" for every job that succeeded, report a line per object (warnings for
+    the objects that failed when others were meshed, errors when none was), select the results.
+    Returns the operator's result set."""
+    results, failures = [], list(worker.skipped)
     LAST_RESULTS.clear()
-    for job in worker.jobs:
-        source = bpy.data.objects.get(job.name)
+    for job in worker.finished():
+        source = find_object(job.pointer) if job.pointer is not None else bpy.data.objects.get(job.name)
         if job.error is None and source is None:
             job.error = "the object was removed while it was being meshed"
-        entry = {"name": job.name, "object": None, "error": job.error,
+        name = job.name = source.name if source is not None else job.name  # renamed meanwhile
+        entry = {"name": name, "object": None, "error": job.error,
                  "report": job.mesh.report if job.mesh is not None else None,
                  "seconds": job.seconds, "options": dict(worker.options),
                  "faces": len(job.mesh.quads) if job.mesh is not None else 0,
                  "vertices": len(job.mesh.vertices) if job.mesh is not None else 0}
         LAST_RESULTS.append(entry)
         if job.error is not None:
-            report({"ERROR"}, "%s: %s" % (job.name, job.error))
+            failures.append("%s: %s" % (name, job.error))
             continue
-        results.append(add_result_object(context, source, job.mesh.vertices, job.mesh.quads))
+        vertices, offset = job.local_vertices()
+        results.append(add_result_object(context, source, vertices, job.mesh.quads, offset, smooth))
         entry["object"] = results[-1].name
+        entry["offset"] = tuple(float(x) for x in offset)
         report({"INFO"}, _summary(job, worker.options))
         for warning in job.mesh.report.get("warnings", ()):
-            report({"WARNING"}, "%s: %s" % (job.name, warning))
+            report({"WARNING"}, "%s: %s" % (name, warning))
+        if job.note:
+            report({"WARNING"}, "%s: %s" % (name, job.note))
+    for line in failures:
+        report({"WARNING"} if results else {"ERROR"}, line)
     if not results:
+        LAST_RESULTS.clear()  # a run that made nothing leaves no Last Result behind
         return {"CANCELLED"}
     for obj in context.selected_objects:
         obj.select_set(False)
@@ -323,6 +415,27 @@ def finish_results(context, worker, report):
     return {"FINISHED"}
 
 
+def cancelled_text(worker):
+    """What Esc leaves: 'ScanQuad cancelled after 1 of 2 objects; the finished one was kept'."""
+    done = sum(1 for job in worker.jobs if job.mesh is not None)
+    if not done:
+        return "ScanQuad cancelled; nothing was added"
+    return "ScanQuad cancelled after %d of %d objects; %s kept" % (
+        done, len(worker.jobs), "the finished one was" if done == 1 else "the finished ones were")
+
+
+def finish_cancelled(context, worker, report, smooth=True):
+    """After Esc: keep what was finished (one undo step removes it), report how far it got."""
+    text = cancelled_text(worker)
+    result = {"CANCELLED"}
+    if any(job.mesh is not None for job in worker.jobs):
+        result = finish_results(context, worker, report, smooth)
+    else:
+        LAST_RESULTS.clear()
+    report({"WARNING"}, text)
+    return result
+
+
 class ModalRun:
     """One run in the UI: the worker thread, the timer, the status bar and the panel's progress.
 
@@ -330,9 +443,10 @@ class ModalRun:
     operator's modal() does on each timer event, cancel() what it does on Esc.
     """
 
-    def __init__(self, worker, report):
+    def __init__(self, worker, report, smooth=True):
         self.worker = worker
         self.report = report
+        self.smooth = smooth
         self.timer = None
 
     def start(self, context):
@@ -350,27 +464,24 @@ class ModalRun:
             return {"RUNNING_MODAL"}
         self.stop(context)
         if self.worker.cancelled:
-            return {"CANCELLED"}
-        return finish_results(context, self.worker, self.report)
+            return finish_cancelled(context, self.worker, self.report, self.smooth)
+        return finish_results(context, self.worker, self.report, self.smooth)
 
-    def cancel(self, context):
-        """Stop the worker and leave the scene as it was (nothing has been added yet)."""
+    def cancel(self, context, keep=True):
+        """Stop the worker; keep the objects already finished (FINISHED, so that one undo step
+        removes them), else leave the scene as it was (CANCELLED). keep=False adds nothing
+        (Blender tearing the operator down for a file load)."""
         self.worker.cancel = True
         if self.worker.thread is not None:
             self.worker.thread.join(timeout=0.5)
         was_running = self in RUNNING
         self.stop(context)
-        if was_running:
-            self.report({"WARNING"}, "ScanQuad cancelled; nothing was added")
-        return {"CANCELLED"}
+        if not was_running or not keep:
+            return {"CANCELLED"}
+        return finish_cancelled(context, self.worker, self.report, self.smooth)
 
     def show_progress(self, context):
-        worker = self.worker
-        job = worker.jobs[min(worker.index, len(worker.jobs) - 1)]
-        overall = worker.overall()
-        text = "ScanQuad: %s (%d/%d) - %s %d%%   Esc to cancel" % (
-            job.name, worker.index + 1, len(worker.jobs), worker.stage.replace("_", " "),
-            round(100 * worker.fraction))
+        text, overall = progress_text(self.worker)
         RUN_STATE.update(running=True, text=text, fraction=overall)
         if context.workspace is not None:
             context.workspace.status_text_set(text)
@@ -392,6 +503,19 @@ class ModalRun:
         _redraw_sidebars(context)
 
 
+def progress_text(worker):
+    """('ScanQuad 42%: Bunny (1/2), piece 2, smoothing   Esc to cancel', 0.42): the status line
+    and the whole run's fraction, which only moves forward."""
+    job = worker.jobs[min(worker.index, len(worker.jobs) - 1)]
+    overall = worker.overall()
+    where = progress.stage_text(worker.stage)
+    if worker.run_progress.piece > 1:
+        where = "piece %d, %s" % (worker.run_progress.piece, where)
+    text = "ScanQuad %d%%: %s (%d/%d), %s   Esc to cancel" % (
+        int(100 * overall), job.name, worker.index + 1, len(worker.jobs), where)
+    return text, overall
+
+
 class OBJECT_OT_scanquad_mesh(bpy.types.Operator):
     """Turn every selected object's points into a watertight quad-only mesh "<name>_quads\""""
 
@@ -403,8 +527,8 @@ class OBJECT_OT_scanquad_mesh(bpy.types.Operator):
         props.option_properties(),
         show_advanced=BoolProperty(
             name="Advanced", default=False,
-            description="Show the advanced options (fill-up weights, interconnection, "
-                        "alignment depth, threads)"),
+            description="Show the method's own options (alignment, rectification, smoothing, "
+                        "the finishing stages, fill-up weights, interconnection, threads)"),
     )
 
     _run = None
@@ -442,8 +566,8 @@ class OBJECT_OT_scanquad_mesh(bpy.types.Operator):
             return {"CANCELLED"}
         worker.run()
         if worker.cancelled:
-            return {"CANCELLED"}
-        return finish_results(context, worker, self.report)
+            return finish_cancelled(context, worker, self.report, self.shade_smooth)
+        return finish_results(context, worker, self.report, self.shade_smooth)
 
     def invoke(self, context, event):
         if bpy.app.background:
@@ -451,7 +575,7 @@ class OBJECT_OT_scanquad_mesh(bpy.types.Operator):
         worker = self._worker(context)
         if worker is None:
             return {"CANCELLED"}
-        self._run = ModalRun(worker, self.report)
+        self._run = ModalRun(worker, self.report, self.shade_smooth)
         self._run.start(context)
         context.window_manager.modal_handler_add(self)
         return {"RUNNING_MODAL"}
@@ -466,7 +590,7 @@ class OBJECT_OT_scanquad_mesh(bpy.types.Operator):
     def cancel(self, context):
         """Blender calls this when it tears the modal operator down (file load, quit)."""
         if self._run is not None:
-            self._run.cancel(context)
+            self._run.cancel(context, keep=False)
 
 
 def _redraw_sidebars(context):
@@ -478,25 +602,17 @@ def _redraw_sidebars(context):
 
 def draw_options(layout, holder):
     """The main option widgets, for the sidebar (Scene settings) and the redo panel
-    (operator); the others are drawn by draw_advanced_options."""
+    (operator): what the result looks like. The method's own options are drawn by
+    draw_advanced_options."""
     layout.use_property_split = True
     layout.use_property_decorate = False
     layout.prop(holder, "preset")
-    layout.prop(holder, "resolution")
-    layout.prop(holder, "target_faces" if holder.resolution == "FACES" else "leaf_size")
+    col = layout.column(align=True)
+    col.prop(holder, "resolution")
+    col.prop(holder, props.DENSITY_PROPERTY[holder.resolution])
     layout.prop(holder, "topology")
-    layout.prop(holder, "align")
-    col = layout.column(align=True)
-    col.prop(holder, "rectify_iterations")
-    col.prop(holder, "smooth_iterations")
-    layout.prop(holder, "reduce_singularities")
-    layout.prop(holder, "untangle")
-    layout.prop(holder, "repair_corners")
-    col = layout.column(align=True)
-    col.prop(holder, "subdivision_levels")
-    row = col.row()
-    row.active = holder.subdivision_levels > 0
-    row.prop(holder, "project_subdivision")
+    layout.prop(holder, "subdivision_levels")
+    layout.prop(holder, "shade_smooth")
     layout.prop(holder, "faces_mode")
     row = layout.row()
     row.active = holder.faces_mode == "SAMPLE"
@@ -504,16 +620,28 @@ def draw_options(layout, holder):
 
 
 def draw_advanced_options(layout, holder):
-    """Pleat unfolding, bad-quad reconnection, fill-up weights, interconnection, alignment depth, threads."""
+    """Alignment, rectification, smoothing, the finishing stages, fill-up weights,
+    interconnection, alignment depth, threads."""
     layout.use_property_split = True
     layout.use_property_decorate = False
-    row = layout.row()
-    row.active = holder.untangle  # a second untangling: only with the first
-    row.prop(holder, "unfold_pleats")
-    layout.prop(holder, "reconnect_bad_quads")
+    layout.prop(holder, "align")
     row = layout.row()
     row.active = holder.align != "axis"  # only the adaptive alignments read it
     row.prop(holder, "align_depth")
+    col = layout.column(align=True)
+    col.prop(holder, "rectify_iterations")
+    col.prop(holder, "smooth_iterations")
+    row = layout.row()
+    row.active = holder.subdivision_levels > 0
+    row.prop(holder, "project_subdivision")
+    col = layout.column(heading="Finishing")
+    col.prop(holder, "reduce_singularities")
+    col.prop(holder, "untangle")
+    col.prop(holder, "repair_corners")
+    row = col.row()
+    row.active = holder.untangle  # a second untangling: only with the first
+    row.prop(holder, "unfold_pleats")
+    col.prop(holder, "reconnect_bad_quads")
     col = layout.column(align=True)
     col.prop(holder, "fill_weight_phi")
     col.label(text="Angle weight (theta): %.3f" % (1.0 - holder.fill_weight_phi))
@@ -538,6 +666,7 @@ def check_object_mesh(obj, depsgraph):
     if len(sizes) and np.all(sizes == 4) and native_problem() is None:
         result = dict(api.check_mesh(vertices, corners.reshape(-1, 4)))
         result["checked_by"] = "native"
+        result.update(meshcheck.open_figures(corners, sizes, len(vertices)))
         return result
     return meshcheck.check_polygons(vertices, corners, sizes)
 
@@ -584,9 +713,27 @@ def _jsonable(result):
 
 
 def check_summary(result):
-    """One line: 'closed, manifold, oriented, quads only, genus 0, 1 component'."""
+    """One line: 'closed, manifold, oriented, quads only, genus 0, 1 component'; for a mesh with
+    holes 'open: 2 boundary loops; oriented, manifold, ...'; for one without faces 'no faces: a
+    point cloud; mesh it with ScanQuad'."""
+    if result.get("faces", 1) == 0:
+        if not result.get("points"):
+            return "empty: no vertices"
+        return "no faces: a point cloud of %s points; mesh it with ScanQuad" % format(result["points"], ",")
+    if not result.get("watertight"):
+        loops = result.get("boundary_loops", 0)
+        oriented = result.get("consistently_oriented", result.get("oriented"))
+        words = ["oriented" if oriented else "not oriented",
+                 "manifold" if result.get("manifold") else "non-manifold",
+                 "quads only" if result.get("quads_only") else "not quads only"]
+        components = result.get("components")
+        if components is not None:
+            words.append("%d component%s" % (components, "" if components == 1 else "s"))
+        if loops:
+            return "open: %d boundary loop%s; %s" % (loops, "" if loops == 1 else "s", ", ".join(words))
+        return "open; " + ", ".join(words)  # edges in more than two faces, but no hole
     words = [
-        "closed" if result.get("watertight") else "open",
+        "closed",
         "manifold" if result.get("manifold") else "non-manifold",
         "oriented" if result.get("oriented") else "not oriented",
         "quads only" if result.get("quads_only") else "not quads only",

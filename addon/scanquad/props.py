@@ -7,14 +7,18 @@ get their own copy, so both show exactly the same options.
 Every keyword option of ``scanquad.quad_mesh`` is a property. Most map one to one (same name,
 same range); four are shaped for the UI:
 
-``target_faces``     ``resolution`` ("LEAF": None, use Leaf Size; "FACES": ``target_faces``)
+``target_faces``     ``resolution`` ("FACES": ``target_faces``, the default; "EDGE": ``edge_length``;
+                     "LEAF": ``leaf_size``): the density, resolved per object by density.py (an
+                     edge length needs the points; a leaf size counts at the final resolution)
 ``fill_weights``     ``fill_weight_phi`` only: (lambda_phi, lambda_theta) = (phi, 1 - phi)
 ``fill_data_weight`` ``use_fill_data_weight`` off means None (the API's default: 0 with
                      topology "sphere", 1 with "auto"); on means the value of ``fill_data_weight``
 ``progress``         not an option: the operator reports progress itself
 
-Defaults are the "quality" preset's values, then the API's own defaults (read from the
-signature of ``quad_mesh``, so they follow api.py).
+Defaults are the "quality" preset's values and a target of 5000 faces (density.py), then the
+API's own defaults (read from the signature of ``quad_mesh``, so they follow api.py). Two
+properties are not API options: ``edge_length`` (a density) and ``shade_smooth`` (the result's
+shading).
 """
 
 import inspect
@@ -23,7 +27,7 @@ import math
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
-from . import api
+from . import api, density
 from .api import ALIGN_MODES, PRESETS
 
 #: the API's defaults, from quad_mesh's signature (points and progress are not options)
@@ -48,22 +52,26 @@ API_OPTIONS = tuple(_SHAPED) + DIRECT
 
 #: the property names that are copied from the sidebar settings into the operator
 OPTION_NAMES = (
-    "preset", "resolution", "target_faces", "leaf_size", "topology", "align",
+    "preset", "resolution", "target_faces", "edge_length", "leaf_size", "topology", "align",
     "rectify_iterations", "smooth_iterations", "subdivision_levels", "project_subdivision",
     "reduce_singularities", "untangle", "repair_corners", "unfold_pleats", "reconnect_bad_quads", "align_depth",
     "fill_weight_phi", "fill_size_weight", "use_fill_data_weight", "fill_data_weight", "interconnect_lambda", "threads",
-    "faces_mode", "sample_count",
+    "shade_smooth", "faces_mode", "sample_count",
 )
-#: drawn in the main part of the panels; the rest of OPTION_NAMES sits under "Advanced"
+#: drawn in the main part of the panels (what the result looks like); the method's own options
+#: sit under "Advanced"
 MAIN_OPTIONS = (
-    "preset", "resolution", "target_faces", "leaf_size", "topology", "align",
-    "rectify_iterations", "smooth_iterations", "reduce_singularities", "untangle", "repair_corners", "subdivision_levels",
-    "project_subdivision", "faces_mode", "sample_count",
+    "preset", "resolution", "target_faces", "edge_length", "leaf_size", "topology", "subdivision_levels",
+    "shade_smooth", "faces_mode", "sample_count",
 )
 ADVANCED_OPTIONS = (
-    "unfold_pleats", "reconnect_bad_quads", "align_depth", "fill_weight_phi", "fill_size_weight", "use_fill_data_weight",
-    "fill_data_weight", "interconnect_lambda", "threads",
+    "align", "align_depth", "rectify_iterations", "smooth_iterations", "project_subdivision",
+    "reduce_singularities", "untangle", "repair_corners", "unfold_pleats", "reconnect_bad_quads",
+    "fill_weight_phi", "fill_size_weight", "use_fill_data_weight", "fill_data_weight", "interconnect_lambda", "threads",
 )
+#: resolution -> the property holding its value, and the density mode it means
+DENSITY_PROPERTY = {"FACES": "target_faces", "EDGE": "edge_length", "LEAF": "leaf_size"}
+DENSITY_MODE = {"FACES": "faces", "EDGE": "edge_length", "LEAF": "leaf_size"}
 _applying_preset = False
 
 
@@ -151,6 +159,18 @@ def _mark_custom(self, _context):
         self.preset = "custom"
 
 
+def _density_update(resolution):
+    """An update callback for a density value: setting it chooses its resolution (a value the
+    user set is never silently ignored), then marks the preset custom as any option does."""
+
+    def update(self, context):
+        if self.resolution != resolution:
+            self.resolution = resolution
+        _mark_custom(self, context)
+
+    return update
+
+
 def _default(option):
     quality = PRESETS.get("quality", {})
     return quality.get(option, API_DEFAULTS.get(option))
@@ -174,8 +194,13 @@ _TOPOLOGY_TEXT = {
 }
 
 
-def option_properties():
-    """A fresh dict of name -> bpy property for every meshing option (use as __annotations__)."""
+def option_properties(density_follows=False):
+    """A fresh dict of name -> bpy property for every meshing option (use as __annotations__).
+
+    density_follows: editing a density value switches the resolution to it (the sidebar's
+    settings; an operator decides from the properties set explicitly instead: density_of).
+    """
+    follow = _density_update if density_follows else (lambda _resolution: _mark_custom)
     fill_weights = _default("fill_weights") or (0.5, 0.5)
     data_weight = _default("fill_data_weight")
     return {
@@ -183,20 +208,29 @@ def option_properties():
             name="Preset", items=_preset_items(), default="quality", update=_apply_preset,
             description="Named option set; editing one of its options switches to Custom"),
         "resolution": EnumProperty(
-            name="Resolution", default="LEAF" if _default("target_faces") is None else "FACES",
-            items=[("LEAF", "Leaf Size", "Split the cloud until a leaf holds at most Leaf Size "
-                    "points (the paper's k)"),
-                   ("FACES", "Target Faces", "Aim for a face count (met to the nearest "
-                    "achievable 4T-2, times 4 per subdivision level)")],
+            name="Density", default="FACES",
+            items=[("FACES", "Face Count", "Aim for a number of quads, whatever the preset (met to "
+                    "the nearest achievable count)"),
+                   ("EDGE", "Edge Length", "Aim for a mean edge length in scene units (the face "
+                    "count comes from the scan's surface, and more runs correct it when the mean "
+                    "edge is more than 5% off)"),
+                   ("LEAF", "Leaf Size", "Split the cloud until a leaf holds at most Leaf Size "
+                    "points (the paper's k), counted at the final resolution")],
             update=_mark_custom, description="How the mesh density is chosen"),
         "target_faces": IntProperty(
-            name="Target Faces", default=_default("target_faces") or 2000, min=6,
-            soft_max=200000, update=_mark_custom,
-            description="Final number of quads (after subdivision)"),
+            name="Target Faces", default=density.DEFAULT_TARGET_FACES, min=6,
+            soft_max=200000, update=follow("FACES"),
+            description="Number of quads of the result, whatever the preset (met to the nearest "
+                        "achievable count)"),
+        "edge_length": FloatProperty(
+            name="Edge Length", default=0.1, min=1e-6, soft_min=1e-4, soft_max=10.0, step=1,
+            precision=4, subtype="DISTANCE", unit="LENGTH", update=follow("EDGE"),
+            description="Mean edge length of the result, in scene units (world space)"),
         "leaf_size": IntProperty(
             name="Leaf Size", default=_default("leaf_size"), min=1, soft_min=8, soft_max=5000,
-            update=_mark_custom,
-            description="Split nodes holding more than this many points (fewer: denser mesh)"),
+            update=follow("LEAF"),
+            description="Points per leaf of the paper's kd-tree (fewer: denser mesh), counted "
+                        "at the final resolution so that every preset gives about the same faces"),
         "topology": EnumProperty(
             name="Topology", default=_default("topology"),
             items=[(mode,) + _TOPOLOGY_TEXT.get(mode, (mode.title(), mode))
@@ -279,6 +313,9 @@ def option_properties():
             name="Threads", default=_default("threads"), min=0, max=64, update=_mark_custom,
             description="Threads for the kd-tree and the leaf fits; 0: all cores (the result "
                         "is the same for every count)"),
+        "shade_smooth": BoolProperty(
+            name="Shade Smooth", default=True,
+            description="Shade the result smooth (off: flat, one normal per quad)"),
         "faces_mode": EnumProperty(
             name="Meshes with Faces", default="SAMPLE",
             items=[("SAMPLE", "Sample Surface", "Scatter Sample Count points over the faces"),
@@ -309,9 +346,36 @@ def api_options(settings, is_set=None) -> dict:
     return options
 
 
-def copy_options(source, target):
-    """Copy every option from one holder (settings or operator properties) to another."""
+def density_of(holder, is_set=None):
+    """(mode, value, [lines]) of the density: a mode of density.MODES, its value, and a line for
+    every density value that was set explicitly but is not used.
+
+    Without is_set, or when ``resolution`` was set explicitly, the resolution decides. Else a
+    density value set explicitly decides (``bpy.ops.object.scanquad_mesh(target_faces=8000)``
+    means 8000 faces): the first set of Target Faces, Edge Length and Leaf Size.
+    """
+    resolution = holder.resolution
+    given = [key for key, name in DENSITY_PROPERTY.items() if is_set is not None and is_set(name)]
+    if is_set is not None and not is_set("resolution") and given:
+        resolution = given[0]
+    unused = ["%s=%s was not used: the density is set by %s (resolution=%r)" % (
+        DENSITY_PROPERTY[key], _shown(getattr(holder, DENSITY_PROPERTY[key])),
+        DENSITY_PROPERTY[resolution], resolution) for key in given if key != resolution]
+    return DENSITY_MODE[resolution], getattr(holder, DENSITY_PROPERTY[resolution]), unused
+
+
+def _shown(value):
+    return "%g" % value if isinstance(value, float) else str(value)
+
+
+def copy_options(source, target, density_in_use_only=False):
+    """Copy every option from one holder (settings or operator properties) to another; with
+    density_in_use_only, of the density values only the one the resolution uses (so that the
+    others do not count as set explicitly)."""
     for name in OPTION_NAMES:
+        if density_in_use_only and name in DENSITY_PROPERTY.values() \
+                and name != DENSITY_PROPERTY[source.resolution]:
+            continue
         setattr(target, name, getattr(source, name))
 
 
@@ -319,7 +383,7 @@ class SCANQUAD_PG_settings(bpy.types.PropertyGroup):
     """ScanQuad's sidebar settings (Scene.scanquad) and the last Check Mesh result."""
 
     __annotations__ = dict(
-        option_properties(),
+        option_properties(density_follows=True),
         check_object=StringProperty(name="Checked Object"),
         check_result=StringProperty(name="Check Result", description="JSON of check_mesh"),
     )

@@ -78,7 +78,7 @@ def draw_run(layout, context, settings):
     row = layout.row()
     row.scale_y = 1.4
     op = row.operator(operators.OBJECT_OT_scanquad_mesh.bl_idname, icon="MOD_REMESH")
-    props.copy_options(settings, op)
+    props.copy_options(settings, op, density_in_use_only=True)
     layout.label(text="%d object%s selected" % (count, "" if count == 1 else "s"))
 
 
@@ -92,7 +92,8 @@ class VIEW3D_PT_scanquad_advanced(ScanQuadPanel, bpy.types.Panel):
 
 
 def result_lines(entry):
-    """[(text, icon)] describing one object of the last run (operators.LAST_RESULTS)."""
+    """[(text, icon)] describing one object of the last run (operators.LAST_RESULTS), in words an
+    artist uses; the method's own figures are detail_lines."""
     if entry.get("error"):
         return [("%s: %s" % (entry["name"], entry["error"]), "ERROR")]
     report = entry.get("report") or {}
@@ -105,10 +106,55 @@ def result_lines(entry):
     if options.get("topology") == "auto" or report.get("components", 1) != 1 \
             or report.get("genus", 0) != 0:
         lines.append(("Topology: " + operators.topology_text(report), "NONE"))
+    asked = report.get("density") or {}
+    if asked.get("mode") == "edge_length":
+        lines.append(("Mean edge length %.4g (asked %.4g)" % (asked["mean_edge_length"], asked["value"]),
+                      "NONE"))
+    offset = entry.get("offset")
+    if offset and any(offset):
+        lines.append(("Origin at the cloud's centre: (%s)" % ", ".join("%.10g" % x for x in offset),
+                      "NONE"))
+    if report.get("points_dropped"):
+        lines.append(("%s non-finite points dropped" % format(report["points_dropped"], ","),
+                      "NONE"))
+    for warning in report.get("warnings", ()):
+        lines.append((warning, "ERROR"))
+    return lines
+
+
+#: topic -> the tooltip of a figure of the Last Result's Advanced part
+DETAIL_TOPICS = {
+    "bridges": "The fill-up's bridges: pairs of holes joined into a handle (merged), and bridges "
+               "across a gap that the data did not support (split)",
+    "singularities": "The singularity reduction after the fill-up: edge rotations, diagonal "
+                     "collapses and doublets removed to make more vertices regular (valence 4), "
+                     "and folded quads it removed",
+    "untangled": "Regions where quads faced against the scan's surface and were re-embedded "
+                 "without folds (the topology is unchanged)",
+    "pleats": "Regions around bad quads that were relaxed on the scan in larger pieces and "
+              "untangled again",
+    "reconnected": "Edges of quads that kept a bad corner, rotated to give both quads better "
+                   "corners",
+    "corners": "Quads with a reflex or nearly flat corner, and how many the corner repair mended "
+               "by moving vertices along the scan",
+    "undone": "Smoothing and subdivision moves that would have folded a quad, and were undone",
+    "unsupported": "Quads of the fill-up that lie far from every point of the scan: they close "
+                   "a hole of the scan",
+    "fallbacks": "Steps of the method that had to fall back to a safer choice: plane fits for "
+                 "flat leaves, leaf vertices clipped to their leaf, interconnection and fill-up "
+                 "thresholds relaxed, loops closed with one extra vertex. The guarantees hold",
+}
+
+
+def detail_lines(entry):
+    """[(text, topic)] of the method's own figures of one object of the last run (topic: a key of
+    DETAIL_TOPICS, whose text is the line's tooltip)."""
+    report = entry.get("report") or {}
+    lines = []
     bridges = report.get("bridges") or {}
     if bridges.get("merged") or bridges.get("split"):
         lines.append(("Bridges: %d merged (handles), %d split"
-                      % (bridges.get("merged", 0), bridges.get("split", 0)), "NONE"))
+                      % (bridges.get("merged", 0), bridges.get("split", 0)), "bridges"))
     opt = report.get("optimisation") or {}
     moves = [(opt.get(key, 0), word) for key, word in (
         ("singularity_rotations", "rotations"), ("singularity_collapses", "collapses"),
@@ -116,35 +162,49 @@ def result_lines(entry):
     if opt.get("singularity_unfolded", 0) > 0:
         moves.append((opt["singularity_unfolded"], "folded quads removed"))
     if any(count for count, _ in moves):
-        lines.append(("Singularities: " + ", ".join("%d %s" % m for m in moves), "NONE"))
+        lines.append(("Singularities: " + ", ".join("%d %s" % m for m in moves), "singularities"))
     if opt.get("untangled_regions"):
         lines.append(("Folds untangled: %d regions (%d folded quads found)"
-                      % (opt["untangled_regions"], opt.get("folded_faces", 0)), "NONE"))
+                      % (opt["untangled_regions"], opt.get("folded_faces", 0)), "untangled"))
     if opt.get("unfolded_regions"):
-        lines.append(("Pleats unfolded: %d regions" % opt["unfolded_regions"], "NONE"))
+        lines.append(("Pleats unfolded: %d regions" % opt["unfolded_regions"], "pleats"))
     if opt.get("reconnected_edges"):
-        lines.append(("Bad quads reconnected: %d edge rotations" % opt["reconnected_edges"], "NONE"))
+        lines.append(("Bad quads reconnected: %d edge rotations" % opt["reconnected_edges"],
+                      "reconnected"))
     if opt.get("corners_bad_before"):
         lines.append(("Poor corners mended: %d of %d quads"
                       % (opt["corners_bad_before"] - opt.get("corners_bad_after", 0),
-                         opt["corners_bad_before"]), "NONE"))
+                         opt["corners_bad_before"]), "corners"))
     reverted = [(opt.get(key, 0), word) for key, word in (
         ("smoothing_reverted", "smoothing"), ("subdivision_reverted", "subdivision"))]
     if any(count for count, _ in reverted):
         lines.append(("Moves undone (folds): " + ", ".join(
-            "%s %d" % (word, count) for count, word in reverted), "NONE"))
+            "%s %d" % (word, count) for count, word in reverted), "undone"))
     if report.get("fillup_unsupported"):
         lines.append(("%d fill-up quads far from the points" % report["fillup_unsupported"],
-                      "NONE"))
+                      "unsupported"))
     fallbacks = sum(int(v) for v in (report.get("fallbacks") or {}).values())
     if fallbacks:
-        lines.append(("Fallbacks used: %d" % fallbacks, "NONE"))
-    if report.get("points_dropped"):
-        lines.append(("%s non-finite points dropped" % format(report["points_dropped"], ","),
-                      "NONE"))
-    for warning in report.get("warnings", ()):
-        lines.append((warning, "ERROR"))
+        lines.append(("Fallbacks used: %d" % fallbacks, "fallbacks"))
     return lines
+
+
+class SCANQUAD_OT_explain(bpy.types.Operator):
+    """Explain a figure of the last result"""
+
+    bl_idname = "scanquad.explain"
+    bl_label = "Explain"
+    bl_options = {"INTERNAL"}
+
+    __annotations__ = {"topic": bpy.props.StringProperty(options={"HIDDEN", "SKIP_SAVE"})}
+
+    @classmethod
+    def description(cls, _context, properties):
+        return DETAIL_TOPICS.get(properties.topic, "")
+
+    def execute(self, _context):
+        self.report({"INFO"}, DETAIL_TOPICS.get(self.topic, self.topic))
+        return {"FINISHED"}
 
 
 class VIEW3D_PT_scanquad_result(ScanQuadPanel, bpy.types.Panel):
@@ -164,6 +224,29 @@ class VIEW3D_PT_scanquad_result(ScanQuadPanel, bpy.types.Panel):
                 _wrapped(col, text, icon=icon)
 
 
+class VIEW3D_PT_scanquad_result_details(ScanQuadPanel, bpy.types.Panel):
+    """The method's own figures of the last run, each explained by its tooltip."""
+
+    bl_label = "Advanced"
+    bl_parent_id = "VIEW3D_PT_scanquad_result"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return any(detail_lines(entry) for entry in operators.LAST_RESULTS)
+
+    def draw(self, context):
+        for entry in operators.LAST_RESULTS:
+            lines = detail_lines(entry)
+            if not lines:
+                continue
+            col = self.layout.box().column(align=True)
+            col.label(text=entry["name"], icon="OBJECT_DATA")
+            for text, topic in lines:
+                op = col.operator(SCANQUAD_OT_explain.bl_idname, text=text, emboss=False, icon="INFO")
+                op.topic = topic
+
+
 class VIEW3D_PT_scanquad_check(ScanQuadPanel, bpy.types.Panel):
     bl_label = "Check Mesh"
     bl_parent_id = "VIEW3D_PT_scanquad"
@@ -181,6 +264,15 @@ class VIEW3D_PT_scanquad_check(ScanQuadPanel, bpy.types.Panel):
         box = layout.box()
         box.label(text=settings.check_object, icon="OBJECT_DATA")
         col = box.column(align=True)
+        if result.get("faces", 1) == 0:
+            _wrapped(col, operators.check_summary(result).capitalize(), icon="OUTLINER_DATA_POINTCLOUD"
+                     if hasattr(bpy.types, "PointCloud") else "VERTEXSEL")
+            return
+        if not result.get("watertight") and result.get("boundary_loops"):
+            col.label(text="Open: %d boundary loop%s" % (result["boundary_loops"],
+                                                        "" if result["boundary_loops"] == 1 else "s"),
+                      icon="X")
+            result = dict(result, oriented=result.get("consistently_oriented"))
         for key, label in (("watertight", "Closed"), ("manifold", "Manifold"),
                            ("oriented", "Oriented"), ("outward", "Outward"),
                            ("quads_only", "Quads only")):

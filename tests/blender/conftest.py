@@ -18,6 +18,10 @@ BLENDER = os.environ.get("SCANQUAD_BLENDER", bpy.app.binary_path if bpy else "bl
 if os.path.join(ROOT, "addon") not in sys.path:
     sys.path.insert(0, os.path.join(ROOT, "addon"))
 
+#: a coarse density for tests that need a result but not the default 5000 faces: leaves of 25
+#: points counted at the final resolution (100 per leaf of the quality preset's base mesh)
+QUICK = dict(resolution="LEAF", leaf_size=25)
+
 
 @pytest.fixture(scope="session", autouse=True)
 def addon():
@@ -41,6 +45,19 @@ def scene():
 
     operators.LAST_RESULTS.clear()
     return bpy.context.scene
+
+
+@pytest.fixture
+def quick_settings():
+    """The sidebar's settings at the QUICK density for a test (restored after it)."""
+    settings = bpy.context.scene.scanquad
+    names = ("leaf_size", "resolution")  # the resolution last: setting a density value sets it
+    before = {name: getattr(settings, name) for name in names}
+    for name in names:
+        setattr(settings, name, QUICK[name])
+    yield settings
+    for name in names:
+        setattr(settings, name, before[name])
 
 
 def sphere_points(count=4000, radius=1.0, seed=0, stretch=(1.0, 0.8, 0.6)):

@@ -3,8 +3,9 @@ object.scanquad_mesh inside a real Blender (issue 7, item 5).
 
 All of them are selected together with good objects and meshed by one operator call; then:
 Blender is still responsive, every source is byte-for-byte unchanged, every unusable object got
-exactly one ERROR naming it and saying why, the usable ones got a result passing check_mesh (and a
-WARNING where points were dropped), and nothing partial was left for the failed ones. Then the
+exactly one WARNING naming it and saying why (a warning: the others were meshed, so a script gets
+no exception), the usable ones got a result passing check_mesh (and a WARNING where points were
+dropped), and nothing partial was left for the failed ones. Then the
 cancel path is driven at every stage name, synchronously (the operator's execute) and modally (the
 ModalRun that the operator's modal() forwards to, with Esc), and must leave nothing behind.
 
@@ -20,7 +21,7 @@ import numpy as np
 import pytest
 
 import scanquad
-from conftest import assert_closed_quads, make_cloud, mesh_arrays, select, sphere_points
+from conftest import QUICK, assert_closed_quads, make_cloud, mesh_arrays, select, sphere_points
 from scanquad import operators
 
 OPERATOR = operators.OBJECT_OT_scanquad_mesh
@@ -101,7 +102,7 @@ def _tube_curve(scene, name):
 
 
 # name: (builder(scene, name), outcome). Outcomes: ("ERROR", words the message must hold) for
-# an object that gives no mesh; ("MESH", None) or ("MESH", words of the one WARNING) for a mesh,
+# an object that gives no mesh (reported as a WARNING, since the others are meshed); ("MESH", None) or ("MESH", words of the one WARNING) for a mesh,
 # optionally followed by its number of closed pieces when that is not 1 (the default preset finds
 # the separate pieces: topology "auto").
 def _cloud(points):
@@ -258,7 +259,7 @@ def hostile_run():
     start = time.perf_counter()
     try:
         try:
-            result = bpy.ops.object.scanquad_mesh(faces_mode="SAMPLE", sample_count=5000)
+            result = bpy.ops.object.scanquad_mesh(faces_mode="SAMPLE", sample_count=5000, **QUICK)
             raised = None
         except RuntimeError as exc:  # bpy.ops raises when an ERROR was reported
             result, raised = None, str(exc)
@@ -297,9 +298,9 @@ def test_every_report_is_a_known_kind_with_a_message(hostile_run):
 def test_unusable_object_gets_one_error_and_no_object(hostile_run, name):
     words = HOSTILE[name][1][1]
     about = hostile_run["reports"].about(name)
-    assert len(about) == 1 and about[0][0] == "ERROR", about
+    assert len(about) == 1 and about[0][0] == "WARNING", about
     assert words in about[0][1], about
-    assert "Error: %s" % about[0][1] in hostile_run["raised"]  # what a script sees
+    assert hostile_run["raised"] is None  # something was meshed: a script gets no exception
     assert name + "_quads" not in hostile_run["names_after"]["objects"]
     assert name + "_quads" not in hostile_run["names_after"]["meshes"]
 
@@ -352,6 +353,15 @@ def test_placement_of_tiny_and_far_results(hostile_run):
     assert np.abs(vertices).max() < 1.1  # local coordinates: the huge offset stays in the matrix
 
 
+def test_a_source_whose_float32_coordinates_lost_precision_says_so(hostile_run):
+    # A unit sphere stored 1e9 from its origin in float32 (steps of 64): the points coincide.
+    (kind, text), = hostile_run["reports"].about("H08_offset_1e9")
+    assert "points coincide" in text and "float32 coordinates have already lost precision" in text
+    assert "Re-import the scan with its offset moved into the object's location" in text
+    for name in ("H03_all_identical", "H04_collinear", "H10_world_offset_1e9", "Z_good"):
+        assert "lost precision" not in " ".join(t for _, t in hostile_run["reports"].about(name)), name
+
+
 def test_needle_result_stays_thin(hostile_run):
     # The quality preset rectifies tiles; each tile's corners stay inside its samples' box.
     vertices, _ = mesh_arrays(bpy.data.objects["H07_needle_1000_1_1_quads"].data)
@@ -377,7 +387,7 @@ def test_nothing_partial_is_left(hostile_run):
     assert after["meshes"] == before["meshes"] | made
     for kind in ("curves", "cameras", "collections"):
         assert after[kind] == before[kind], kind
-    assert hostile_run["result"] is None and hostile_run["raised"]  # errors make bpy.ops raise
+    assert hostile_run["result"] == {"FINISHED"} and hostile_run["raised"] is None
     assert sorted(hostile_run["selected"]) == sorted(made)
     assert not operators.RUNNING and not operators.RUN_STATE["running"]
 
@@ -389,7 +399,7 @@ def test_blender_is_still_responsive(hostile_run):
     fresh = make_cloud("Fresh", sphere_points(2000, seed=11))
     select(fresh)
     assert bpy.ops.object.scanquad_mesh.poll()
-    assert bpy.ops.object.scanquad_mesh() == {"FINISHED"}
+    assert bpy.ops.object.scanquad_mesh(**QUICK) == {"FINISHED"}
     assert_closed_quads(bpy.data.objects["Fresh_quads"])
     assert bpy.ops.object.scanquad_check_mesh() == {"FINISHED"}
     assert bpy.context.scene.scanquad.check_object == "Fresh_quads"
@@ -410,7 +420,7 @@ def _stage_names(scene):
 
     operators.Worker.progress = progress
     try:
-        assert bpy.ops.object.scanquad_mesh() == {"FINISHED"}
+        assert bpy.ops.object.scanquad_mesh(**QUICK) == {"FINISHED"}
     finally:
         operators.Worker.progress = original
     seconds = operators.LAST_RESULTS[0]["report"]["seconds"]
@@ -455,7 +465,7 @@ def test_cancel_at_every_stage_in_execute(scene, stages, monkeypatch):
         reports = _tee_reports(monkeypatch)
         operators.LAST_RESULTS.clear()
         select(*clouds)
-        assert bpy.ops.object.scanquad_mesh() == {"CANCELLED"}, stage
+        assert bpy.ops.object.scanquad_mesh(**QUICK) == {"CANCELLED"}, stage
         assert calls[-1] == (0, stage) and calls.count((0, stage)) == 1, (stage, calls[-3:])
         assert not [line for line in reports.lines if line[0] == "ERROR"], reports.lines
         assert _names() == names, stage
@@ -463,7 +473,7 @@ def test_cancel_at_every_stage_in_execute(scene, stages, monkeypatch):
         assert operators.LAST_RESULTS == [] and not operators.RUNNING
     monkeypatch.undo()
     select(*clouds)
-    assert bpy.ops.object.scanquad_mesh() == {"FINISHED"}  # and the next run works
+    assert bpy.ops.object.scanquad_mesh(**QUICK) == {"FINISHED"}  # and the next run works
 
 
 @pytest.fixture
@@ -474,13 +484,14 @@ def modal_reports():
         run.cancel(bpy.context)
 
 
-def test_esc_at_every_stage_in_the_modal_run(scene, stages, modal_reports):
+def test_esc_at_every_stage_in_the_modal_run(scene, stages, modal_reports, quick_settings):
     """The ModalRun that modal() forwards to; Esc (run.cancel) pressed while the worker thread
     is inside each stage's first progress call."""
     clouds, before, names = _two_sources()
+    settings = quick_settings
     for stage in stages:
         select(*clouds)
-        worker = operators.prepare_worker(bpy.context, bpy.context.scene.scanquad, modal_reports)
+        worker = operators.prepare_worker(bpy.context, settings, modal_reports)
         reached = threading.Event()
         calls = []
         original = worker.progress

@@ -33,7 +33,7 @@ INSTALL_SCRIPT = textwrap.dedent('''
         ob = bpy.data.objects.new(name, me); bpy.context.scene.collection.objects.link(ob)
         for o in bpy.context.selected_objects: o.select_set(False)
         ob.select_set(True); bpy.context.view_layer.objects.active = ob
-        assert bpy.ops.object.scanquad_mesh() == {"FINISHED"}
+        assert bpy.ops.object.scanquad_mesh(resolution="LEAF", leaf_size=25) == {"FINISHED"}
         assert name + "_quads" in bpy.data.objects
 
     mesh("First")

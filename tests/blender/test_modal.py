@@ -5,9 +5,11 @@ can be sent. The operator's modal() only forwards to operators.ModalRun (tick() 
 event, cancel() on Esc), so these tests drive a ModalRun exactly as modal() does, with the same
 worker thread, timer, status text and progress."""
 
+import threading
 import time
 
 import bpy
+import numpy as np
 import pytest
 
 import scanquad
@@ -29,6 +31,9 @@ def reports():
     yield collected
     for run in list(operators.RUNNING):  # never leave a worker behind
         run.cancel(bpy.context)
+
+
+pytestmark = pytest.mark.usefixtures("quick_settings")  # the sidebar's settings: coarse
 
 
 def _start(objects, reports):
@@ -123,3 +128,77 @@ def test_modal_wrapper_forwards_to_the_run():
     source = inspect.getsource(operators.OBJECT_OT_scanquad_mesh.modal)
     assert "self._run.cancel(context)" in source and "self._run.tick(context)" in source
     assert "PASS_THROUGH" in source
+
+
+def _wait(run, deadline=60):
+    end = time.monotonic() + deadline
+    while (state := run.tick(bpy.context)) == {"RUNNING_MODAL"}:
+        assert time.monotonic() < end
+        time.sleep(0.01)
+    return state
+
+
+def test_esc_keeps_the_objects_already_finished(scene, reports):
+    # issue 24, point 11: Esc during the second object keeps the first (the run FINISHES, so
+    # one undo step removes what it added) and says how far it got.
+    clouds = [make_cloud("K%d" % i, sphere_points(4000, seed=i)) for i in range(2)]
+    bpy.ops.ed.undo_push(message="before ScanQuad")
+    select(*clouds)
+    worker = operators.prepare_worker(bpy.context, bpy.context.scene.scanquad, reports)
+    second, release = threading.Event(), threading.Event()
+    original = worker.progress
+
+    def progress(stage, fraction):
+        if worker.index == 1:
+            second.set()
+            release.wait(20)
+        return original(stage, fraction)
+
+    worker.progress = progress
+    run = operators.ModalRun(worker, reports)
+    run.start(bpy.context)
+    assert second.wait(60)
+    try:
+        state = run.cancel(bpy.context)
+    finally:
+        release.set()
+    assert state == {"FINISHED"}
+    assert reports.lines[-1] == ("WARNING", "ScanQuad cancelled after 1 of 2 objects; the finished one was kept")
+    assert_closed_quads(bpy.data.objects["K0_quads"])
+    assert "K1_quads" not in bpy.data.objects
+    assert [entry["name"] for entry in operators.LAST_RESULTS] == ["K0"]
+    assert list(bpy.context.selected_objects) == [bpy.data.objects["K0_quads"]]
+    bpy.ops.ed.undo_push(message="Point Cloud to Quad Mesh")  # what FINISHED makes Blender do
+    bpy.ops.ed.undo()
+    assert "K0_quads" not in bpy.data.objects and {"K0", "K1"} <= set(bpy.data.objects.keys())
+
+
+def test_one_progress_bar_over_the_whole_run(scene, reports):
+    # issue 24, point 14: the bar only moves forward over every object and every stage (and the
+    # pieces of a cloud), and the status line names the stage.
+    pair = np.concatenate([sphere_points(3000, seed=1), sphere_points(3000, seed=2) + np.float32([5, 0, 0])])
+    clouds = [make_cloud("A", pair), make_cloud("B", sphere_points(3000, seed=3))]
+    select(*clouds)
+    worker = operators.prepare_worker(bpy.context, bpy.context.scene.scanquad, reports)
+    seen = []
+    original = worker.progress
+
+    def progress(stage, fraction):
+        keep = original(stage, fraction)
+        seen.append((worker.index, stage, worker.overall(), operators.progress_text(worker)[0]))
+        return keep
+
+    worker.progress = progress
+    run = operators.ModalRun(worker, reports)
+    run.start(bpy.context)
+    assert _wait(run) == {"FINISHED"}
+    overall = [f for _, _, f, _ in seen]
+    assert overall == sorted(overall) and overall[0] < 0.05 and overall[-1] > 0.95
+    assert run.worker.overall() == 1.0
+    first = [f for index, _, f, _ in seen if index == 0]
+    assert first[-1] < 0.7  # the first object holds its share (by points) of the bar
+    texts = {text for _, _, _, text in seen}
+    assert any("A (1/2), piece 2, " in text for text in texts)  # the pair's second piece
+    for words in ("closing the surface", "smoothing", "subdividing"):
+        assert any(words in text for text in texts), words
+    assert all(text.startswith("ScanQuad ") and "%: " in text for text in texts)

@@ -4,7 +4,7 @@ import bpy
 import numpy as np
 import pytest
 
-from conftest import assert_closed_quads, make_cloud, mesh_arrays, select, sphere_points
+from conftest import QUICK, assert_closed_quads, make_cloud, mesh_arrays, select, sphere_points
 from scanquad import operators
 
 
@@ -68,7 +68,7 @@ def test_several_objects_at_once(scene):
     for i, cloud in enumerate(clouds):
         cloud.location.x = 3 * i
     select(*clouds)
-    _run()
+    _run(**QUICK)
     results = [bpy.data.objects[name + "_quads"] for name in "ABC"]
     for result in results:
         assert_closed_quads(result)
@@ -88,11 +88,11 @@ def test_mesh_with_faces_in_both_modes(scene):
     sphere = _uv_sphere("Globe")
     before = _snapshot(sphere)
     select(sphere)
-    _run(faces_mode="SAMPLE", sample_count=5000)
+    _run(faces_mode="SAMPLE", sample_count=5000, **QUICK)
     assert operators.LAST_RESULTS[0]["report"]["points"] == 5000
     assert_closed_quads(bpy.data.objects["Globe_quads"])
     select(sphere)
-    _run(faces_mode="VERTICES")
+    _run(faces_mode="VERTICES", **QUICK)
     assert operators.LAST_RESULTS[0]["report"]["points"] == len(sphere.data.vertices)
     assert_closed_quads(bpy.data.objects["Globe_quads.001"])
     assert _snapshot(sphere) == before
@@ -145,24 +145,63 @@ def test_geometry_nodes_point_cloud_output(scene):
     assert_closed_quads(bpy.data.objects["Scatter_quads"])
 
 
-def test_unusable_objects_are_reported_and_the_good_one_is_meshed(scene):
+class _Reports:
+    """Collects what the operator reports: prepare_worker and finish_results report through the
+    callable they are given, so a test wraps them and records."""
+
+    def __init__(self, monkeypatch):
+        self.lines = []
+        for name in ("prepare_worker", "finish_results", "finish_cancelled"):
+            original = getattr(operators, name)
+
+            def tee(context, worker, report, *args, original=original, **kwargs):
+                def record(kind, text):
+                    self.lines.append((next(iter(kind)), text))
+                    return report(kind, text)
+                return original(context, worker, record, *args, **kwargs)
+
+            monkeypatch.setattr(operators, name, tee)
+
+    def kinds(self, name):
+        return [kind for kind, text in self.lines if text.startswith(name + ": ")]
+
+
+def test_unusable_objects_are_warnings_when_a_good_one_is_meshed(scene, monkeypatch):
+    # A mixed selection: the good cloud is meshed, the others are reported as warnings, and a
+    # script does not get an exception (issue 24, point 10).
     good = make_cloud("Good")
     empty = make_cloud("Nothing", np.zeros((0, 3)))
-    tiny = make_cloud("Three", [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    tiny = make_cloud("Five", [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]])
     camera = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
     scene.collection.objects.link(camera)
     select(good, empty, tiny, camera)
-    with pytest.raises(RuntimeError) as info:
-        bpy.ops.object.scanquad_mesh()
-    message = str(info.value)
-    assert "Nothing: it has no vertices" in message
-    assert "Three:" in message and "points" in message
-    assert "Cam: a camera has no points" in message
-    assert "Good_quads" in bpy.data.objects
+    reports = _Reports(monkeypatch)
+    assert bpy.ops.object.scanquad_mesh(**QUICK) == {"FINISHED"}
+    text = " | ".join(text for _, text in reports.lines)
+    assert reports.kinds("Nothing") == ["WARNING"] and "Nothing: it has no vertices" in text
+    assert reports.kinds("Five") == ["WARNING"] and "needs at least 8 points" in text
+    assert reports.kinds("Cam") == ["WARNING"] and "Cam: a camera has no points" in text
+    assert reports.kinds("Good") == ["INFO"]
     assert_closed_quads(bpy.data.objects["Good_quads"])
-    for name in ("Nothing_quads", "Three_quads", "Cam_quads"):
+    for name in ("Nothing_quads", "Five_quads", "Cam_quads"):
         assert name not in bpy.data.objects
     assert list(bpy.context.selected_objects) == [bpy.data.objects["Good_quads"]]
+    assert [entry["name"] for entry in operators.LAST_RESULTS] == ["Five", "Good"]
+
+
+def test_an_error_only_when_nothing_could_be_meshed(scene):
+    empty = make_cloud("Nothing", np.zeros((0, 3)))
+    tiny = make_cloud("Five", [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]])
+    camera = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
+    scene.collection.objects.link(camera)
+    select(empty, tiny, camera)
+    with pytest.raises(RuntimeError) as info:
+        bpy.ops.object.scanquad_mesh(**QUICK)
+    message = str(info.value)
+    for words in ("Nothing: it has no vertices", "Five:", "needs at least 8 points", "Cam: a camera has no points"):
+        assert words in message
+    assert not [o for o in bpy.data.objects if o.name.endswith("_quads")]
+    assert operators.LAST_RESULTS == []  # a run that made nothing leaves no Last Result
 
 
 def test_native_errors_become_reports(scene):
@@ -179,7 +218,7 @@ def test_undo_removes_the_results(scene):
     bpy.ops.ed.undo_push(message="before ScanQuad")  # headless Blender has no initial step
     select(first, second)
     # undo=True: push an undo step as a button press does (plain bpy.ops calls do not)
-    assert bpy.ops.object.scanquad_mesh("EXEC_DEFAULT", True) == {"FINISHED"}
+    assert bpy.ops.object.scanquad_mesh("EXEC_DEFAULT", True, **QUICK) == {"FINISHED"}
     assert {"U1_quads", "U2_quads"} <= set(bpy.data.objects.keys())
     bpy.ops.ed.undo()
     names = set(bpy.data.objects.keys())
@@ -215,12 +254,14 @@ def test_leaf_size_sets_the_density(scene):
     assert fine > 4 * coarse
 
 
-def test_each_subdivision_level_multiplies_faces_by_four(scene):
-    # by leaf size, so that the base mesh stays the same (a target counts the final faces)
-    base = dict(preset="custom", leaf_size=100)
+def test_a_leaf_size_counts_at_the_final_resolution(scene):
+    # A leaf size means the same density with or without subdivision (issue 24, point 3): the
+    # base mesh is built from leaves of 4 ** level times the points, so T tiles of the base at
+    # level 0 become T / 4 ** level, and 4T - 2 faces become 4 ** level (4T / 4 ** level - 2).
+    base = dict(preset="custom", resolution="LEAF", leaf_size=25)
     faces = len(_faces(**base, subdivision_levels=0)[1])
     for level in (1, 2):
-        assert len(_faces(**base, subdivision_levels=level)[1]) == faces * 4 ** level
+        assert len(_faces(**base, subdivision_levels=level)[1]) == faces + 2 - 2 * 4 ** level
 
 
 def test_target_faces_counts_the_subdivided_faces(scene):
@@ -232,7 +273,7 @@ def test_target_faces_counts_the_subdivided_faces(scene):
 @pytest.mark.parametrize("option,value", [("rectify_iterations", 3), ("smooth_iterations", 3),
                                           ("align", "adaptive")])
 def test_optimisation_options_change_the_result(scene, option, value):
-    base = dict(preset="custom", align="axis", rectify_iterations=0, smooth_iterations=0)
+    base = dict(preset="custom", align="axis", rectify_iterations=0, smooth_iterations=0, **QUICK)
     plain, _ = _faces(**base)
     changed, _ = _faces(**dict(base, **{option: value}))
     assert plain.shape != changed.shape or not np.allclose(plain, changed)
@@ -292,3 +333,17 @@ def test_fast_path_moves_geometry_without_python_loops(scene):
     back, back_quads = mesh_arrays(mesh)
     np.testing.assert_allclose(back, vertices, rtol=1e-6)
     np.testing.assert_array_equal(back_quads, quads)
+
+
+def test_results_are_shaded_smooth_unless_asked_flat(scene):
+    # issue 24, point 16
+    cloud = make_cloud("Smooth", sphere_points(3000, seed=2))
+    for smooth in (True, False):
+        select(cloud)
+        options = {} if smooth else {"shade_smooth": False}
+        _run(preset="raw", target_faces=200, **options)
+        result = bpy.context.active_object
+        flags = np.empty(len(result.data.polygons), dtype=bool)
+        result.data.polygons.foreach_get("use_smooth", flags)
+        assert flags.size == 202 and np.all(flags == smooth), smooth
+        bpy.data.objects.remove(result)

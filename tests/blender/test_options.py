@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import scanquad
-from conftest import assert_closed_quads, make_cloud, mesh_arrays, select, sphere_points
+from conftest import QUICK, assert_closed_quads, make_cloud, mesh_arrays, select, sphere_points
 from scanquad import api, operators, pointio, props, ui
 
 CHECK_KEYS = ("watertight", "manifold", "oriented", "outward", "quads_only")
@@ -38,7 +38,7 @@ def _mesh(cloud_name="Opt", points=None, components=1, **options):
     return vertices, quads, report, check
 
 
-CUSTOM = dict(preset="custom", leaf_size=100)
+CUSTOM = dict(preset="custom", **QUICK)  # the quality preset's values at 100 points per base leaf
 
 
 # ------------------------------------------------------------------------ they exist
@@ -78,14 +78,18 @@ def test_property_ranges_match_the_api():
     assert rna["fill_size_weight"].name == "Fill Size Weight"
 
 
-def test_defaults_are_the_quality_preset_then_the_api():
-    defaults = props.api_options(bpy.context.scene.scanquad)  # a fresh factory scene
+def test_defaults_are_the_quality_preset_and_5000_faces_then_the_api():
+    settings = bpy.context.scene.scanquad  # a fresh factory scene
+    defaults = props.api_options(settings)
     quality = scanquad.PRESETS["quality"]
     signature = {name: p.default for name, p in
                  inspect.signature(API_QUAD_MESH).parameters.items()}
+    signature["target_faces"] = 5000  # QuadriFlow's and Quad Remesher's default too
     for option in api_option_names():
         expected = quality.get(option, signature[option])
         assert props.same_value(defaults[option], expected), option
+    assert props.density_of(settings) == ("faces", 5000, [])
+    assert settings.preset == "quality" and settings.shade_smooth
 
 
 # ------------------------------------------------------------------------ they reach the API
@@ -123,17 +127,17 @@ def test_operator_properties_reach_the_api(scene, recorded):
 
 def test_data_weight_checkbox_off_means_the_api_default(scene, recorded):
     select(make_cloud("D", sphere_points(3000)))
-    bpy.ops.object.scanquad_mesh(use_fill_data_weight=False, fill_data_weight=7.0)
+    bpy.ops.object.scanquad_mesh(use_fill_data_weight=False, fill_data_weight=7.0, **QUICK)
     assert recorded[-1]["fill_data_weight"] is None
 
 
 @pytest.mark.parametrize("preset", ["raw", "quality", "detail"])
 def test_operator_preset_sets_its_options(scene, recorded, preset):
     select(make_cloud("P", sphere_points(3000)))
-    bpy.ops.object.scanquad_mesh(preset=preset)
+    bpy.ops.object.scanquad_mesh(preset=preset, **QUICK)
     for key, value in scanquad.PRESETS[preset].items():
         assert props.same_value(recorded[-1][key], value), key
-    bpy.ops.object.scanquad_mesh()  # the operator's default is "quality"
+    bpy.ops.object.scanquad_mesh(**QUICK)  # the operator's default is "quality"
     for key, value in scanquad.PRESETS["quality"].items():
         assert props.same_value(recorded[-1][key], value), key
 
@@ -249,11 +253,13 @@ def test_reconnect_bad_quads_mends_bad_quads_on_a_real_scan(scene):
     assert api.mesh_quality(points, v1, q1)["bad_corner_share"] < api.mesh_quality(points, v0, q0)["bad_corner_share"]
 
 
-def test_subdivision_multiplies_faces_and_projection_moves_vertices(scene):
-    _, q0, _, _ = _mesh(**CUSTOM, subdivision_levels=0)
-    v1, q1, _, _ = _mesh(**CUSTOM, subdivision_levels=1, project_subdivision=True)
-    v2, q2, _, _ = _mesh(**CUSTOM, subdivision_levels=1, project_subdivision=False)
-    assert len(q1) == len(q2) == 4 * len(q0)
+def test_subdivision_keeps_the_face_count_and_projection_moves_vertices(scene):
+    # A target counts the final faces: a subdivision level makes a quarter of them first.
+    faces = dict(preset="custom", resolution="FACES", target_faces=402, reduce_singularities=False)
+    _, q0, _, _ = _mesh(**faces, subdivision_levels=0)
+    v1, q1, r1, _ = _mesh(**faces, subdivision_levels=1, project_subdivision=True)
+    v2, q2, _, _ = _mesh(**faces, subdivision_levels=1, project_subdivision=False)
+    assert len(q0) == 402 and len(q1) == len(q2) == 4 * 102 and r1["tiles"] == 26
     np.testing.assert_array_equal(q1, q2)
     assert not np.allclose(v1, v2)
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import scanquad
-from conftest import ROOT, make_cloud, select
+from conftest import QUICK, ROOT, make_cloud, select
 from scanquad import api, blender_addon, operators, ui
 
 
@@ -100,24 +100,32 @@ def test_panel_draws_options_and_button(scene):
     layout = _draw(ui.VIEW3D_PT_scanquad)
     drawn = [name for kind, name in layout.log if kind in ("prop", "operator")]
     assert "object.scanquad_mesh" in drawn
-    for name in ("preset", "resolution", "leaf_size", "align", "rectify_iterations",
-                 "smooth_iterations", "subdivision_levels", "faces_mode", "sample_count"):
+    for name in ("preset", "resolution", "target_faces", "topology", "subdivision_levels",
+                 "shade_smooth", "faces_mode", "sample_count"):
         assert name in drawn
+    density = set(props.DENSITY_PROPERTY.values())
     for name in props.MAIN_OPTIONS:
-        assert name in drawn or name == "target_faces", name  # target_faces: by resolution
+        assert name in drawn or name in density, name  # one density value: by resolution
     for name in props.ADVANCED_OPTIONS:
-        assert name not in drawn, name  # those are in the Advanced sub-panel
+        assert name not in drawn, name  # the method's own options are in the Advanced sub-panel
+    for name in ("align", "rectify_iterations", "smooth_iterations", "reduce_singularities",
+                 "interconnect_lambda"):
+        assert name in props.ADVANCED_OPTIONS, name
     assert "Compiled core" not in layout.texts()
     assert ui.VIEW3D_PT_scanquad_advanced.bl_parent_id == "VIEW3D_PT_scanquad"
     assert "DEFAULT_CLOSED" in ui.VIEW3D_PT_scanquad_advanced.bl_options
     advanced = [name for kind, name in _draw(ui.VIEW3D_PT_scanquad_advanced).log
                 if kind == "prop"]
     assert set(advanced) == set(props.ADVANCED_OPTIONS)
-    bpy.context.scene.scanquad.resolution = "FACES"
+    settings = bpy.context.scene.scanquad
     try:
-        assert ("prop", "target_faces") in _draw(ui.VIEW3D_PT_scanquad).log
+        for resolution, name in props.DENSITY_PROPERTY.items():
+            settings.resolution = resolution
+            log = _draw(ui.VIEW3D_PT_scanquad).log
+            assert ("prop", name) in log and not [
+                other for other in density - {name} if ("prop", other) in log], resolution
     finally:
-        bpy.context.scene.scanquad.resolution = "LEAF"
+        settings.resolution = "FACES"
 
 
 def test_redo_panel_draws_every_option_with_advanced_open():
@@ -141,17 +149,23 @@ def test_redo_panel_draws_every_option_with_advanced_open():
     closed_props = {name for kind, name in closed.layout.log if kind == "prop"}
     opened_props = {name for kind, name in opened.layout.log if kind == "prop"}
     assert "show_advanced" in closed_props and not closed_props & set(props.ADVANCED_OPTIONS)
-    assert set(props.OPTION_NAMES) - {"target_faces"} <= opened_props
+    unused_density = set(props.DENSITY_PROPERTY.values()) - {props.DENSITY_PROPERTY[settings.resolution]}
+    assert set(props.OPTION_NAMES) - unused_density <= opened_props
 
 
 def test_last_result_panel(scene):
     assert not ui.VIEW3D_PT_scanquad_result.poll(bpy.context)
     select(make_cloud("L"))
-    bpy.ops.object.scanquad_mesh()
+    bpy.ops.object.scanquad_mesh(**QUICK)
     assert ui.VIEW3D_PT_scanquad_result.poll(bpy.context)
     text = _draw(ui.VIEW3D_PT_scanquad_result).texts()
     assert "L -> L_quads" in text and " quads, " in text and " vertices, " in text
-    assert "Singularities:" in text  # the quality preset reduces them
+    assert "Singularities:" not in text  # the method's figures: in the Advanced part
+    assert ui.VIEW3D_PT_scanquad_result_details.poll(bpy.context)
+    assert "DEFAULT_CLOSED" in ui.VIEW3D_PT_scanquad_result_details.bl_options
+    details = _draw(ui.VIEW3D_PT_scanquad_result_details)
+    explained = [name for kind, name in details.log if kind == "operator"]
+    assert explained and set(explained) == {ui.SCANQUAD_OT_explain.bl_idname}
     operators.LAST_RESULTS.append({"name": "Bad", "object": None, "error": "it has no vertices",
                                    "report": None})
     text = _draw(ui.VIEW3D_PT_scanquad_result).texts()
@@ -166,15 +180,27 @@ def test_result_lines_tell_what_the_optimisation_mended():
                                          "singularity_rotations": 5, "singularity_collapses": 7,
                                          "singularity_unfolded": 4, "unfolded_regions": 2,
                                          "reconnected_edges": 3}}}
-    text = [t for t, _ in ui.result_lines(entry)]
+    assert [t for t, _ in ui.result_lines(entry)] == ["S -> -", "0 quads, 0 vertices, 0.50 s"]
+    lines = ui.detail_lines(entry)
+    text = [t for t, _ in lines]
+    for _, topic in lines:  # each figure of the method has its tooltip
+        assert len(ui.DETAIL_TOPICS[topic]) > 40, topic
     assert "Folds untangled: 3 regions (12 folded quads found)" in text, text
     assert "Singularities: 5 rotations, 7 collapses, 0 doublets, 4 folded quads removed" in text, text
     assert "Poor corners mended: 8 of 10 quads" in text, text
     assert "Pleats unfolded: 2 regions" in text, text
     assert "Bad quads reconnected: 3 edge rotations" in text, text
     entry["report"]["optimisation"] = {}
-    text = [t for t, _ in ui.result_lines(entry)]
+    entry["report"]["fallbacks"] = {"leaf_plane_fits": 2, "interconnect_relaxed": 1}
+    entry["report"]["optimisation"]["smoothing_reverted"] = 4
+    lines = ui.detail_lines(entry)
+    text = [t for t, _ in lines]
     assert not [t for t in text if t.startswith(("Folds", "Poor corners", "Pleats", "Bad quads"))], text
+    assert ("Fallbacks used: 3", "fallbacks") in lines and ("Moves undone (folds): smoothing 4, subdivision 0",
+                                                           "undone") in lines, lines
+    assert not [t for t, _ in ui.result_lines(entry) if "Fallbacks" in t or "Moves undone" in t]
+    description = ui.SCANQUAD_OT_explain.description(bpy.context, type("P", (), {"topic": "fallbacks"})())
+    assert description == ui.DETAIL_TOPICS["fallbacks"] and "guarantees hold" in description
 
 
 def test_panel_shows_progress_while_running(scene):
@@ -217,7 +243,7 @@ def test_package_imports_without_bpy():
 
 def test_check_mesh_on_a_result_and_on_other_meshes(scene):
     select(make_cloud("K"))
-    bpy.ops.object.scanquad_mesh()
+    bpy.ops.object.scanquad_mesh(**QUICK)
     assert bpy.ops.object.scanquad_check_mesh() == {"FINISHED"}
     settings = bpy.context.scene.scanquad
     result = json.loads(settings.check_result)
@@ -253,9 +279,57 @@ def test_check_mesh_summary_line():
     assert line == "closed, manifold, oriented, quads only, genus 0, 1 component"
 
 
+def test_check_mesh_tells_a_point_cloud_and_an_open_mesh_apart(scene):
+    # issue 24, point 15: not "not oriented, 0 components" for either.
+    settings = bpy.context.scene.scanquad
+    cloud = make_cloud("Cloud")
+    select(cloud)
+    assert bpy.ops.object.scanquad_check_mesh() == {"FINISHED"}
+    result = json.loads(settings.check_result)
+    summary = operators.check_summary(result)
+    assert summary == "no faces: a point cloud of 4,000 points; mesh it with ScanQuad", summary
+    text = _draw(ui.VIEW3D_PT_scanquad_check).texts()
+    assert "point cloud" in text and "Oriented" not in text
+    import bmesh
+
+    bpy.ops.mesh.primitive_uv_sphere_add()  # without its poles: two holes, quads only
+    sphere = bpy.context.active_object
+    bm = bmesh.new()
+    bm.from_mesh(sphere.data)
+    bmesh.ops.delete(bm, geom=[v for v in bm.verts if abs(v.co.z) > 0.99], context="VERTS")
+    bm.to_mesh(sphere.data)
+    bm.free()
+    assert bpy.ops.object.scanquad_check_mesh() == {"FINISHED"}
+    result = json.loads(settings.check_result)
+    assert result["checked_by"] == "native"
+    summary = operators.check_summary(result)
+    assert summary == "open: 2 boundary loops; oriented, manifold, quads only, 1 component", summary
+    assert "Open: 2 boundary loops" in _draw(ui.VIEW3D_PT_scanquad_check).texts()
+    bpy.ops.mesh.primitive_cone_add(end_fill_type="NOTHING")  # triangles: the numpy check
+    bpy.ops.object.scanquad_check_mesh()
+    result = json.loads(settings.check_result)
+    assert result["checked_by"] == "numpy"
+    assert operators.check_summary(result) == "open: 1 boundary loop; oriented, manifold, not quads only, 1 component"
+
+
+def test_last_result_is_cleared_by_an_empty_run_and_a_file_load(scene):
+    select(make_cloud("R"))
+    assert bpy.ops.object.scanquad_mesh(**QUICK) == {"FINISHED"}
+    assert operators.LAST_RESULTS
+    select(make_cloud("Empty", np.zeros((0, 3))))
+    with pytest.raises(RuntimeError):
+        bpy.ops.object.scanquad_mesh(**QUICK)
+    assert not operators.LAST_RESULTS and not ui.VIEW3D_PT_scanquad_result.poll(bpy.context)
+    select(bpy.data.objects["R"])
+    assert bpy.ops.object.scanquad_mesh(**QUICK) == {"FINISHED"}
+    assert operators.LAST_RESULTS
+    bpy.ops.wm.read_homefile(use_empty=True)  # what loading another file does to the handlers
+    assert not operators.LAST_RESULTS
+
+
 def test_numpy_check_agrees_with_native_on_a_result(scene):
     select(make_cloud("N"))
-    bpy.ops.object.scanquad_mesh()
+    bpy.ops.object.scanquad_mesh(**QUICK)
     mesh = bpy.data.objects["N_quads"].data
     vertices, corners, sizes = operators.mesh_arrays(mesh)
     native = scanquad.check_mesh(vertices, corners.reshape(-1, 4))
@@ -267,3 +341,20 @@ def test_numpy_check_agrees_with_native_on_a_result(scene):
         assert mine[key] == native[key], key
     assert np.isclose(mine["signed_volume"], native["signed_volume"], rtol=1e-4)
 
+
+
+def test_the_main_panel_speaks_an_artists_words():
+    # issue 24, point 17: the method's internals only under Advanced, each with a tooltip.
+    from scanquad import props
+
+    rna = bpy.context.scene.scanquad.bl_rna.properties
+    internal = ("lambda", "interconnect", "fallback", "rectif", "leaf fit", "fill ", "singularit",
+                "alignment depth", "threads")
+    for name in props.MAIN_OPTIONS:
+        label = rna[name].name.lower()
+        assert not any(word in label for word in internal), (name, rna[name].name)
+    for name in props.MAIN_OPTIONS + props.ADVANCED_OPTIONS:
+        assert len(rna[name].description) > 20, name  # every option has a tooltip
+    assert rna["resolution"].name == "Density"
+    assert [i.name for i in rna["resolution"].enum_items] == ["Face Count", "Edge Length", "Leaf Size"]
+    assert "interconnect_lambda" in props.ADVANCED_OPTIONS
