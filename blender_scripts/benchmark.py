@@ -398,7 +398,10 @@ def headless(args, log, repeats=3):
     os.makedirs(os.path.dirname(obj), exist_ok=True)
     blender = blender_binary()
     base_cmd = [blender, "-b", "--factory-startup", "--python-expr", "pass"]
-    run_cmd = [blender, "-b", "--factory-startup", "-P", script, "--", ply, obj]
+    # the paper's density and method, as measured since the start (the script's own defaults are
+    # the operator's: the quality preset and 5000 faces)
+    run_cmd = [blender, "-b", "--factory-startup", "-P", script, "--", ply, obj, "--preset", "raw",
+               "--leaf-size", "100"]
 
     def wall(cmd):
         t = time.perf_counter()

@@ -202,29 +202,31 @@ def _read_ply_ascii(path, elements, index, data_start, size):
     return values[:, [names.index(axis) for axis in "xyz"]]
 
 
-def write_ply(path, points, quads=None, binary=True, byteorder="<"):
+def write_ply(path, points, quads=None, binary=True, byteorder="<", double=False, comments=()):
     """Write #P by 3 points (and optionally #F by 4 quads) as PLY: binary (either byte order,
-    float32 x, y, z) or ascii."""
+    x, y, z as float32, or float64 with double) or ascii; each of ``comments`` as a comment line."""
     points = np.asarray(points, dtype=np.float64)
     quads = None if quads is None else np.asarray(quads, dtype=np.int32).reshape(-1, 4)
     fmt = "ascii" if not binary else ("binary_little_endian" if byteorder == "<"
                                       else "binary_big_endian")
-    header = ["ply", "format %s 1.0" % fmt, "element vertex %d" % len(points),
-              "property float x", "property float y", "property float z"]
+    kind = "double" if double else "float"
+    header = ["ply", "format %s 1.0" % fmt] + ["comment %s" % c for c in comments] + [
+        "element vertex %d" % len(points),
+        "property %s x" % kind, "property %s y" % kind, "property %s z" % kind]
     if quads is not None:
         header += ["element face %d" % len(quads), "property list uchar int vertex_indices"]
     header.append("end_header")
     with open(path, "wb") as f:
         f.write(("\n".join(header) + "\n").encode("ascii"))
         if binary:
-            f.write(points.astype(byteorder + "f4").tobytes())
+            f.write(points.astype(byteorder + ("f8" if double else "f4")).tobytes())
             if quads is not None:
                 face = np.dtype([("n", "u1"), ("v", byteorder + "i4", (4,))])
                 rows = np.empty(len(quads), dtype=face)
                 rows["n"], rows["v"] = 4, quads
                 f.write(rows.tobytes())
         else:
-            np.savetxt(f, points, fmt="%.9g")
+            np.savetxt(f, points, fmt="%.17g" if double else "%.9g")
             if quads is not None:
                 np.savetxt(f, np.column_stack([np.full(len(quads), 4), quads]), fmt="%d")
 
@@ -305,11 +307,31 @@ def read_obj(path) -> np.ndarray:
         _fail(path, "an OBJ 'v' line holds something that is not a number")
 
 
-def write_obj(path, vertices, quads=None):
-    """Write #V by 3 vertices and optional #F by 4 quads (0-based) as OBJ."""
+# OBJ's convention, which Blender's OBJ import and export follow by default: Y up, -Z forward.
+# A Z-up point (x, y, z) is written (x, z, -y).
+def to_obj_axes(points):
+    """#P by 3 Z-up points (Blender's, PLY's, the scanners') in OBJ's Y-up axes."""
+    p = np.asarray(points, dtype=np.float64)
+    return np.stack([p[:, 0], p[:, 2], -p[:, 1]], axis=1)
+
+
+def from_obj_axes(points):
+    """#P by 3 points of an OBJ file (Y up) in Z-up axes, as Blender's OBJ import reads them."""
+    p = np.asarray(points, dtype=np.float64)
+    return np.stack([p[:, 0], -p[:, 2], p[:, 1]], axis=1)
+
+
+def write_obj(path, vertices, quads=None, comments=(), smooth=None):
+    """Write #V by 3 vertices and optional #F by 4 quads (0-based) as OBJ, coordinates in full
+    double precision (17 digits), as given (see to_obj_axes); each of ``comments`` as a ``#``
+    line, and with smooth True or False a smoothing group (``s 1`` or ``s off``) for the faces."""
     with open(path, "w") as f:
-        np.savetxt(f, np.asarray(vertices, dtype=np.float64), fmt="v %.9g %.9g %.9g")
+        for comment in comments:
+            f.write("# %s\n" % comment)
+        np.savetxt(f, np.asarray(vertices, dtype=np.float64), fmt="v %.17g %.17g %.17g")
         if quads is not None and len(quads):
+            if smooth is not None:
+                f.write("s 1\n" if smooth else "s off\n")
             np.savetxt(f, np.asarray(quads, dtype=np.int64) + 1, fmt="f %d %d %d %d")
 
 
@@ -348,3 +370,32 @@ def _npy_header(path):
             return shape, dtype, f.tell()
     except (ValueError, OSError, EOFError) as exc:
         _fail(path, "not a valid .npy file (%s)" % exc)
+
+
+# ------------------------------------------------------------------------------ sniffing
+
+def looks_like_points(path) -> bool:
+    """False when a file of a point suffix cannot hold point data at all (a ``notes.txt`` of
+    prose, a PLY without its magic): a folder run skips it with a note. True does not mean the
+    file is sound: a truncated PLY is point data that fails to read."""
+    path = os.fspath(path)
+    suffix = os.path.splitext(path)[1].lower()
+    try:
+        with open(path, "rb") as f:
+            head = f.read(1 << 16)
+    except OSError:
+        return True  # let the reader say what is wrong
+    if suffix == ".ply":
+        return head.startswith(b"ply")
+    if suffix == ".npy":
+        return head.startswith(b"\x93NUMPY")
+    if b"\0" in head:
+        return False
+    lines = head.decode("utf-8", errors="replace").splitlines()
+    if suffix == ".obj":
+        return any(_OBJ_VERTEX.match(line.encode()) for line in lines) or len(head) == 1 << 16
+    for line in lines[:-1] if len(head) == 1 << 16 else lines:
+        words = line.replace(",", " ").split()
+        if len(words) >= 3 and all(_is_number(w) for w in words[:3]):
+            return True
+    return False
