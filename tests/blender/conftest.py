@@ -115,6 +115,62 @@ def assert_closed_quads(obj, components=1):
     return check
 
 
+class Reports:
+    """What the operator reports, as (kind, text): a callable for prepare_worker, finish_results
+    and ModalRun, or filled by tee_reports."""
+
+    def __init__(self):
+        self.lines = []
+
+    def __call__(self, kind, text):
+        self.lines.append((next(iter(kind)), text))
+
+    def kinds(self, name):
+        return [kind for kind, text in self.lines if text.startswith(name + ": ")]
+
+    def text(self):
+        return " | ".join(text for _, text in self.lines)
+
+
+def tee_reports(monkeypatch):
+    """A Reports that records what bpy.ops.object.scanquad_mesh reports: Operator.report is an
+    RNA function a Python attribute cannot shadow, and the operator reports only through
+    prepare_worker, finish_results and finish_cancelled, so those get a callable that records and
+    then forwards."""
+    from scanquad import operators
+
+    collected = Reports()
+    for name in ("prepare_worker", "finish_results", "finish_cancelled"):
+        original = getattr(operators, name)
+
+        def tee(context, holder, report, *args, original=original, **kwargs):
+            def record(kind, text):
+                collected(kind, text)
+                return report(kind, text)
+            return original(context, holder, record, *args, **kwargs)
+
+        monkeypatch.setattr(operators, name, tee)
+    return collected
+
+
+def hold_worker(worker, when=lambda worker: True):
+    """(reached, release) events: the worker's progress calls wait, once when(worker) holds,
+    until release is set (a user acting while the worker thread is in the middle of a run)."""
+    import threading
+
+    reached, release = threading.Event(), threading.Event()
+    original = worker.progress
+
+    def progress(stage, fraction):
+        if when(worker):
+            reached.set()
+            release.wait(20)
+        return original(stage, fraction)
+
+    worker.progress = progress
+    return reached, release
+
+
 def not_built_yet(exc):
     """xfail when the native core says an option is not implemented yet."""
     if "not available in this build yet" in str(exc):

@@ -7,7 +7,7 @@ import bpy
 import numpy as np
 import pytest
 
-from conftest import ROOT, assert_closed_quads, make_cloud, mesh_arrays, select, sphere_points
+from conftest import ROOT, assert_closed_quads, make_cloud, mesh_arrays, select, sphere_points, tee_reports
 from scanquad import density, operators, pointio, props, ui
 
 BUNNY = os.path.join(ROOT, "tests", "data", "bunny.ply")
@@ -16,23 +16,6 @@ BUNNY = os.path.join(ROOT, "tests", "data", "bunny.ply")
 @pytest.fixture(scope="module")
 def bunny():
     return pointio.read_points(BUNNY)
-
-
-class Reports:
-    """What prepare_worker and finish_results report (they report through the callable given)."""
-
-    def __init__(self, monkeypatch):
-        self.lines = []
-        for name in ("prepare_worker", "finish_results"):
-            original = getattr(operators, name)
-
-            def tee(context, holder, report, *args, original=original, **kwargs):
-                def record(kind, text):
-                    self.lines.append((next(iter(kind)), text))
-                    return report(kind, text)
-                return original(context, holder, record, *args, **kwargs)
-
-            monkeypatch.setattr(operators, name, tee)
 
 
 def _faces(name, points=None, **options):
@@ -52,7 +35,7 @@ def test_a_density_value_set_alone_is_the_one_used(scene, monkeypatch):
     points = sphere_points(6000, seed=5)
     assert _faces("S", points, preset="raw", target_faces=402) == 402
     assert _faces("S", preset="raw", leaf_size=200) == 4 * (32 // 4) - 2  # 6000 / 200 -> 32 leaves
-    reports = Reports(monkeypatch)
+    reports = tee_reports(monkeypatch)
     assert _faces("S", preset="raw", resolution="FACES", target_faces=202, leaf_size=50) == 202
     assert ("WARNING", "leaf_size=50 was not used: the density is set by target_faces "
                        "(resolution='FACES')") in reports.lines, reports.lines

@@ -5,7 +5,6 @@ can be sent. The operator's modal() only forwards to operators.ModalRun (tick() 
 event, cancel() on Esc), so these tests drive a ModalRun exactly as modal() does, with the same
 worker thread, timer, status text and progress."""
 
-import threading
 import time
 
 import bpy
@@ -13,16 +12,8 @@ import numpy as np
 import pytest
 
 import scanquad
-from conftest import assert_closed_quads, make_cloud, select, sphere_points
+from conftest import Reports, assert_closed_quads, hold_worker, make_cloud, select, sphere_points
 from scanquad import operators
-
-
-class Reports:
-    def __init__(self):
-        self.lines = []
-
-    def __call__(self, kind, text):
-        self.lines.append((next(iter(kind)), text))
 
 
 @pytest.fixture
@@ -145,16 +136,7 @@ def test_esc_keeps_the_objects_already_finished(scene, reports):
     bpy.ops.ed.undo_push(message="before ScanQuad")
     select(*clouds)
     worker = operators.prepare_worker(bpy.context, bpy.context.scene.scanquad, reports)
-    second, release = threading.Event(), threading.Event()
-    original = worker.progress
-
-    def progress(stage, fraction):
-        if worker.index == 1:
-            second.set()
-            release.wait(20)
-        return original(stage, fraction)
-
-    worker.progress = progress
+    second, release = hold_worker(worker, when=lambda worker: worker.index == 1)
     run = operators.ModalRun(worker, reports)
     run.start(bpy.context)
     assert second.wait(60)

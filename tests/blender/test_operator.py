@@ -4,7 +4,7 @@ import bpy
 import numpy as np
 import pytest
 
-from conftest import QUICK, assert_closed_quads, make_cloud, mesh_arrays, select, sphere_points
+from conftest import QUICK, assert_closed_quads, make_cloud, mesh_arrays, select, sphere_points, tee_reports
 from scanquad import operators
 
 
@@ -145,27 +145,6 @@ def test_geometry_nodes_point_cloud_output(scene):
     assert_closed_quads(bpy.data.objects["Scatter_quads"])
 
 
-class _Reports:
-    """Collects what the operator reports: prepare_worker and finish_results report through the
-    callable they are given, so a test wraps them and records."""
-
-    def __init__(self, monkeypatch):
-        self.lines = []
-        for name in ("prepare_worker", "finish_results", "finish_cancelled"):
-            original = getattr(operators, name)
-
-            def tee(context, worker, report, *args, original=original, **kwargs):
-                def record(kind, text):
-                    self.lines.append((next(iter(kind)), text))
-                    return report(kind, text)
-                return original(context, worker, record, *args, **kwargs)
-
-            monkeypatch.setattr(operators, name, tee)
-
-    def kinds(self, name):
-        return [kind for kind, text in self.lines if text.startswith(name + ": ")]
-
-
 def test_unusable_objects_are_warnings_when_a_good_one_is_meshed(scene, monkeypatch):
     # A mixed selection: the good cloud is meshed, the others are reported as warnings, and a
     # script does not get an exception (issue 24, point 10).
@@ -175,7 +154,7 @@ def test_unusable_objects_are_warnings_when_a_good_one_is_meshed(scene, monkeypa
     camera = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
     scene.collection.objects.link(camera)
     select(good, empty, tiny, camera)
-    reports = _Reports(monkeypatch)
+    reports = tee_reports(monkeypatch)
     assert bpy.ops.object.scanquad_mesh(**QUICK) == {"FINISHED"}
     text = " | ".join(text for _, text in reports.lines)
     assert reports.kinds("Nothing") == ["WARNING"] and "Nothing: it has no vertices" in text

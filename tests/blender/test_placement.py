@@ -3,7 +3,6 @@
 origin, found again however the source was renamed or moved during a run."""
 
 import os
-import threading
 import time
 
 import bpy
@@ -11,7 +10,8 @@ import numpy as np
 import pytest
 
 import scanquad
-from conftest import ROOT, assert_closed_quads, make_cloud, mesh_arrays, select, sphere_points
+from conftest import (ROOT, Reports, assert_closed_quads, hold_worker, make_cloud, mesh_arrays, select,
+                      sphere_points, tee_reports)
 from scanquad import operators, pointio
 
 BUNNY = os.path.join(ROOT, "tests", "data", "bunny.ply")
@@ -23,33 +23,9 @@ def bunny():
     return pointio.read_points(BUNNY)
 
 
-class Reports:
-    def __init__(self):
-        self.lines = []
-
-    def __call__(self, kind, text):
-        self.lines.append((next(iter(kind)), text))
-
-    def text(self):
-        return " | ".join(text for _, text in self.lines)
-
-
 @pytest.fixture
 def reports(monkeypatch):
-    """What the operator reports: prepare_worker and finish_results report through the callable
-    they are given, so they are wrapped to record it too."""
-    collected = Reports()
-    for name in ("prepare_worker", "finish_results"):
-        original = getattr(operators, name)
-
-        def tee(context, holder, report, *args, original=original, **kwargs):
-            def record(kind, text):
-                collected(kind, text)
-                return report(kind, text)
-            return original(context, holder, record, *args, **kwargs)
-
-        monkeypatch.setattr(operators, name, tee)
-    return collected
+    return tee_reports(monkeypatch)
 
 
 def _run(cloud, **options):
@@ -158,15 +134,7 @@ def test_renaming_or_moving_the_source_during_a_run_keeps_the_result(scene):
     select(cloud)
     reports = Reports()
     worker = operators.prepare_worker(bpy.context, scene.scanquad, reports)
-    started, release = threading.Event(), threading.Event()
-    original = worker.progress
-
-    def progress(stage, fraction):
-        started.set()
-        release.wait(20)
-        return original(stage, fraction)
-
-    worker.progress = progress
+    started, release = hold_worker(worker)
     run = operators.ModalRun(worker, reports)
     run.start(bpy.context)
     try:
