@@ -56,6 +56,7 @@ def quick_settings():
     for name in names:
         setattr(settings, name, QUICK[name])
     yield settings
+    settings = bpy.context.scene.scanquad  # again: an undo in the test replaces the scene's data
     for name in names:
         setattr(settings, name, before[name])
 
