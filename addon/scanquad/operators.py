@@ -642,6 +642,7 @@ def draw_advanced_options(layout, holder):
     row.active = holder.untangle  # a second untangling: only with the first
     row.prop(holder, "unfold_pleats")
     col.prop(holder, "reconnect_bad_quads")
+    layout.prop(holder, "surface_adjacency")
     col = layout.column(align=True)
     col.prop(holder, "fill_weight_phi")
     col.label(text="Angle weight (theta): %.3f" % (1.0 - holder.fill_weight_phi))
@@ -668,11 +669,14 @@ def check_object_mesh(obj, depsgraph):
         result["checked_by"] = "native"
         result.update(meshcheck.open_figures(corners, sizes, len(vertices)))
         return result
-    return meshcheck.check_polygons(vertices, corners, sizes)
+    result = meshcheck.check_polygons(vertices, corners, sizes)
+    if len(sizes) and native_problem() is None:  # the exact test is native: any polygons, fanned into triangles
+        result["self_intersections"] = api.self_intersections(vertices, corners, sizes=sizes)
+    return result
 
 
 class OBJECT_OT_scanquad_check_mesh(bpy.types.Operator):
-    """Check the active mesh: closed, manifold, oriented, quads only, genus, components"""
+    """Check the active mesh: closed, manifold, oriented, quads only, genus, components, self-intersections"""
 
     bl_idname = "object.scanquad_check_mesh"
     bl_label = "Check Mesh"
@@ -713,37 +717,36 @@ def _jsonable(result):
 
 
 def check_summary(result):
-    """One line: 'closed, manifold, oriented, quads only, genus 0, 1 component'; for a mesh with
-    holes 'open: 2 boundary loops; oriented, manifold, ...'; for one without faces 'no faces: a
-    point cloud; mesh it with ScanQuad'."""
+    """One line: 'closed, manifold, oriented, quads only, genus 0, 1 component' and, when known,
+    ', 0 self-intersecting face pairs'; for a mesh with holes 'open: 2 boundary loops; oriented,
+    manifold, ...'; for one without faces 'no faces: a point cloud; mesh it with ScanQuad'."""
     if result.get("faces", 1) == 0:
         if not result.get("points"):
             return "empty: no vertices"
         return "no faces: a point cloud of %s points; mesh it with ScanQuad" % format(result["points"], ",")
-    if not result.get("watertight"):
-        loops = result.get("boundary_loops", 0)
-        oriented = result.get("consistently_oriented", result.get("oriented"))
-        words = ["oriented" if oriented else "not oriented",
-                 "manifold" if result.get("manifold") else "non-manifold",
-                 "quads only" if result.get("quads_only") else "not quads only"]
-        components = result.get("components")
-        if components is not None:
-            words.append("%d component%s" % (components, "" if components == 1 else "s"))
-        if loops:
-            return "open: %d boundary loop%s; %s" % (loops, "" if loops == 1 else "s", ", ".join(words))
-        return "open; " + ", ".join(words)  # edges in more than two faces, but no hole
+    closed = bool(result.get("watertight"))
+    oriented = result.get("oriented") if closed else result.get("consistently_oriented", result.get("oriented"))
     words = [
-        "closed",
         "manifold" if result.get("manifold") else "non-manifold",
-        "oriented" if result.get("oriented") else "not oriented",
+        "oriented" if oriented else "not oriented",
         "quads only" if result.get("quads_only") else "not quads only",
     ]
-    if result.get("genus") is not None:
+    if not closed:
+        words[:2] = words[1::-1]  # an open mesh: whether its faces agree on a side comes first
+    if closed and result.get("genus") is not None:
         words.append("genus %d" % result["genus"])
     components = result.get("components")
     if components is not None:
         words.append("%d component%s" % (components, "" if components == 1 else "s"))
-    return ", ".join(words)
+    crossing = result.get("self_intersections")
+    if crossing is not None:
+        words.append("%d self-intersecting face pair%s" % (crossing, "" if crossing == 1 else "s"))
+    if closed:
+        return "closed, " + ", ".join(words)
+    loops = result.get("boundary_loops", 0)
+    if loops:
+        return "open: %d boundary loop%s; %s" % (loops, "" if loops == 1 else "s", ", ".join(words))
+    return "open; " + ", ".join(words)  # edges in more than two faces, but no hole
 
 
 def menu_func(self, _context):

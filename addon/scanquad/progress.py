@@ -12,7 +12,7 @@ from __future__ import annotations
 #: typical relative cost of each stage (quality and detail presets, 3000 faces: report["seconds"])
 STAGE_COST = {
     "components": 0.02, "genus_estimate": 0.03,
-    "input": 0.005, "kdtree": 0.03, "leaf_fit": 0.02, "tiles": 0.01, "orient_tiles": 0.05,
+    "input": 0.005, "surface_graph": 0.05, "kdtree": 0.03, "leaf_fit": 0.02, "tiles": 0.01, "orient_tiles": 0.05,
     "interconnect": 0.05, "fillup": 0.12, "sample_index": 0.01, "singularities": 0.15,
     "untangle": 0.03, "smoothing": 0.2, "subdivision": 0.4, "corners": 0.03, "unfold": 0.15,
     "reconnect": 0.08, "orient": 0.005,
@@ -20,7 +20,7 @@ STAGE_COST = {
 #: what the status line calls each stage
 STAGE_TEXT = {
     "components": "finding the pieces", "genus_estimate": "counting handles", "input": "reading points",
-    "kdtree": "splitting the cloud", "leaf_fit": "fitting leaves", "tiles": "building tiles",
+    "surface_graph": "linking neighbouring points", "kdtree": "splitting the cloud", "leaf_fit": "fitting leaves", "tiles": "building tiles",
     "orient_tiles": "orienting tiles", "interconnect": "joining tiles", "fillup": "closing the surface",
     "sample_index": "indexing the scan", "singularities": "reducing singularities",
     "untangle": "untangling folds", "smoothing": "smoothing", "subdivision": "subdividing",
@@ -43,7 +43,8 @@ def planned_stages(options):
     levels = o.get("subdivision_levels", 0)
     samples = (o.get("reduce_singularities") or o.get("untangle") or o.get("repair_corners")
                or o.get("reconnect_bad_quads") or smooth or (levels > 0 and o.get("project_subdivision", True)))
-    stages = ["input", "kdtree", "leaf_fit", "tiles", "orient_tiles", "interconnect", "fillup"]
+    stages = ["input"] + (["surface_graph"] if o.get("surface_adjacency") else []) + [
+        "kdtree", "leaf_fit", "tiles", "orient_tiles", "interconnect", "fillup"]
     for name, wanted in (("sample_index", samples), ("singularities", o.get("reduce_singularities")),
                          ("untangle", o.get("untangle")), ("smoothing", smooth),
                          ("subdivision", levels > 0), ("corners", o.get("repair_corners")),

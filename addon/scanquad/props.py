@@ -45,7 +45,7 @@ _SHAPED = {
 DIRECT = (
     "leaf_size", "align", "rectify_iterations", "smooth_iterations", "subdivision_levels",
     "topology", "reduce_singularities", "project_subdivision", "untangle", "repair_corners", "unfold_pleats",
-    "reconnect_bad_quads", "fill_size_weight", "interconnect_lambda", "align_depth", "threads",
+    "reconnect_bad_quads", "surface_adjacency", "fill_size_weight", "interconnect_lambda", "align_depth", "threads",
 )
 #: every API option the add-on exposes
 API_OPTIONS = tuple(_SHAPED) + DIRECT
@@ -55,8 +55,8 @@ OPTION_NAMES = (
     "preset", "resolution", "target_faces", "edge_length", "leaf_size", "topology", "align",
     "rectify_iterations", "smooth_iterations", "subdivision_levels", "project_subdivision",
     "reduce_singularities", "untangle", "repair_corners", "unfold_pleats", "reconnect_bad_quads", "align_depth",
-    "fill_weight_phi", "fill_size_weight", "use_fill_data_weight", "fill_data_weight", "interconnect_lambda", "threads",
-    "shade_smooth", "faces_mode", "sample_count",
+    "surface_adjacency", "fill_weight_phi", "fill_size_weight", "use_fill_data_weight", "fill_data_weight",
+    "interconnect_lambda", "threads", "shade_smooth", "faces_mode", "sample_count",
 )
 #: drawn in the main part of the panels (what the result looks like); the method's own options
 #: sit under "Advanced"
@@ -67,7 +67,7 @@ MAIN_OPTIONS = (
 ADVANCED_OPTIONS = (
     "align", "align_depth", "rectify_iterations", "smooth_iterations", "project_subdivision",
     "reduce_singularities", "untangle", "repair_corners", "unfold_pleats", "reconnect_bad_quads",
-    "fill_weight_phi", "fill_size_weight", "use_fill_data_weight", "fill_data_weight", "interconnect_lambda", "threads",
+    "surface_adjacency", "fill_weight_phi", "fill_size_weight", "use_fill_data_weight", "fill_data_weight", "interconnect_lambda", "threads",
 )
 #: resolution -> the property holding its value, and the density mode it means
 DENSITY_PROPERTY = {"FACES": "target_faces", "EDGE": "edge_length", "LEAF": "leaf_size"}
@@ -274,6 +274,11 @@ def option_properties(density_follows=False):
             "Last: where quads keep a bad corner, rotate their edges and repair the "
             "corners around, keeping a rotation if fewer quads are bad and no more are "
             "folded; the face count and the topology are kept"),
+        "surface_adjacency": _option_flag(
+            "surface_adjacency", "Join Along the Surface",
+            "Join the mesh only where the points are neighbours along the scanned surface, not "
+            "merely near in space, so that no quads web across a gap (two ears, both sides of a "
+            "thin part)"),
         "subdivision_levels": IntProperty(
             name="Subdivision", default=_default("subdivision_levels"), min=0, max=3,
             update=_mark_custom, description="Catmull-Clark levels at the end (each: 4x faces)"),
