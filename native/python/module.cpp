@@ -12,4 +12,5 @@ PYBIND11_MODULE(_native, m) {
     scanquad::python::bind_self_intersection(m);
     scanquad::python::bind_optimisation(m);
     scanquad::python::bind_io(m);
+    scanquad::python::bind_density(m);
 }

@@ -18,6 +18,10 @@ BLENDER = os.environ.get("SCANQUAD_BLENDER", bpy.app.binary_path if bpy else "bl
 if os.path.join(ROOT, "addon") not in sys.path:
     sys.path.insert(0, os.path.join(ROOT, "addon"))
 
+#: a coarse density for tests that need a result but not the default 5000 faces: leaves of 25
+#: points counted at the final resolution (100 per leaf of the quality preset's base mesh)
+QUICK = dict(resolution="LEAF", leaf_size=25)
+
 
 @pytest.fixture(scope="session", autouse=True)
 def addon():
@@ -41,6 +45,20 @@ def scene():
 
     operators.LAST_RESULTS.clear()
     return bpy.context.scene
+
+
+@pytest.fixture
+def quick_settings():
+    """The sidebar's settings at the QUICK density for a test (restored after it)."""
+    settings = bpy.context.scene.scanquad
+    names = ("leaf_size", "resolution")  # the resolution last: setting a density value sets it
+    before = {name: getattr(settings, name) for name in names}
+    for name in names:
+        setattr(settings, name, QUICK[name])
+    yield settings
+    settings = bpy.context.scene.scanquad  # again: an undo in the test replaces the scene's data
+    for name in names:
+        setattr(settings, name, before[name])
 
 
 def sphere_points(count=4000, radius=1.0, seed=0, stretch=(1.0, 0.8, 0.6)):
@@ -96,6 +114,62 @@ def assert_closed_quads(obj, components=1):
         assert check[key], (key, check)
     assert check["genus"] == 0 and check["components"] == components, check
     return check
+
+
+class Reports:
+    """What the operator reports, as (kind, text): a callable for prepare_worker, finish_results
+    and ModalRun, or filled by tee_reports."""
+
+    def __init__(self):
+        self.lines = []
+
+    def __call__(self, kind, text):
+        self.lines.append((next(iter(kind)), text))
+
+    def kinds(self, name):
+        return [kind for kind, text in self.lines if text.startswith(name + ": ")]
+
+    def text(self):
+        return " | ".join(text for _, text in self.lines)
+
+
+def tee_reports(monkeypatch):
+    """A Reports that records what bpy.ops.object.scanquad_mesh reports: Operator.report is an
+    RNA function a Python attribute cannot shadow, and the operator reports only through
+    prepare_worker, finish_results and finish_cancelled, so those get a callable that records and
+    then forwards."""
+    from scanquad import operators
+
+    collected = Reports()
+    for name in ("prepare_worker", "finish_results", "finish_cancelled"):
+        original = getattr(operators, name)
+
+        def tee(context, holder, report, *args, original=original, **kwargs):
+            def record(kind, text):
+                collected(kind, text)
+                return report(kind, text)
+            return original(context, holder, record, *args, **kwargs)
+
+        monkeypatch.setattr(operators, name, tee)
+    return collected
+
+
+def hold_worker(worker, when=lambda worker: True):
+    """(reached, release) events: the worker's progress calls wait, once when(worker) holds,
+    until release is set (a user acting while the worker thread is in the middle of a run)."""
+    import threading
+
+    reached, release = threading.Event(), threading.Event()
+    original = worker.progress
+
+    def progress(stage, fraction):
+        if when(worker):
+            reached.set()
+            release.wait(20)
+        return original(stage, fraction)
+
+    worker.progress = progress
+    return reached, release
 
 
 def not_built_yet(exc):
