@@ -73,7 +73,8 @@ add_library(scanquad_core STATIC
   native/src/corners.cpp
   native/src/reconnect.cpp
   native/src/subdivision.cpp
-  native/src/point_io.cpp)
+  native/src/point_io.cpp
+  native/src/colors.cpp)
 target_include_directories(scanquad_core PUBLIC native/src)
 set_target_properties(scanquad_core PROPERTIES UNITY_BUILD ${SCANQUAD_UNITY} UNITY_BUILD_BATCH_SIZE 10)
 # Its index type lives in an anonymous namespace that GCC refuses inside another file's unit.
@@ -92,7 +93,8 @@ pybind11_add_module(scanquad_native
   native/python/bind_pipeline.cpp
   native/python/bind_check.cpp
   native/python/bind_optimisation.cpp
-  native/python/bind_io.cpp)
+  native/python/bind_io.cpp
+  native/python/bind_colors.cpp)
 target_link_libraries(scanquad_native PRIVATE scanquad_core)
 set_target_properties(scanquad_native PROPERTIES UNITY_BUILD ${SCANQUAD_UNITY} UNITY_BUILD_BATCH_SIZE 0)
 target_compile_options(scanquad_native PRIVATE ${SCANQUAD_WARNINGS})
@@ -111,6 +113,9 @@ target_link_options(scanquad_native PRIVATE "LINKER:--disable-new-dtags")
 add_executable(scanquad_benchmark native/bench/benchmark.cpp)
 target_link_libraries(scanquad_benchmark PRIVATE scanquad_core)
 target_compile_options(scanquad_benchmark PRIVATE ${SCANQUAD_WARNINGS})
+add_executable(scanquad_colors_benchmark native/bench/colors_benchmark.cpp)
+target_link_libraries(scanquad_colors_benchmark PRIVATE scanquad_core)
+target_compile_options(scanquad_colors_benchmark PRIVATE ${SCANQUAD_WARNINGS})
 
 if(SCANQUAD_TESTS)
   enable_testing()

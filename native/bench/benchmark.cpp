@@ -3,6 +3,7 @@
 // checks that both meshes are identical), and in the same run the memory-bound floor: a bare
 // single-thread median-split partition (std::nth_element recursion) of the same points down to
 // the same leaf count. Usage: scanquad_benchmark [points ...]
+#include "bench_cloud.h"
 #include "kdtree.h"
 #include "pipeline.h"
 
@@ -12,30 +13,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
-#include <random>
 #include <string>
 #include <vector>
 
 namespace {
 
 using scanquad::Vec3f;
-
-// A bumpy ellipsoid with 0.1% noise: a closed scanned-like surface, deterministic.
-std::vector<double> make_cloud(int64_t n) {
-    std::mt19937_64 rng(12345);
-    std::normal_distribution<double> gauss(0.0, 1.0);
-    std::vector<double> xyz(size_t(3 * n));
-    for (int64_t i = 0; i < n; ++i) {
-        double x = gauss(rng), y = gauss(rng), z = gauss(rng);
-        const double len = std::sqrt(x * x + y * y + z * z) + 1e-300;
-        x /= len, y /= len, z /= len;
-        const double bump = 1.0 + 0.15 * std::sin(5 * x) * std::sin(4 * y) * std::sin(3 * z);
-        xyz[size_t(3 * i)] = 1.6 * x * bump + 0.003 * gauss(rng);
-        xyz[size_t(3 * i + 1)] = 1.0 * y * bump + 0.003 * gauss(rng);
-        xyz[size_t(3 * i + 2)] = 0.8 * z * bump + 0.003 * gauss(rng);
-    }
-    return xyz;
-}
+using scanquad::bench::make_cloud;
 
 void partition(std::vector<Vec3f>& p, int64_t b, int64_t e, int64_t leaves, int axis) {
     if (leaves <= 1) return;

@@ -25,21 +25,6 @@ py::array take_rows(std::vector<Elem>&& rows) {
                                reinterpret_cast<const Scalar*>(owner->data()), free_when_done);
 }
 
-PointsView view_of(const py::array& points) {
-    if (points.ndim() != 2 || points.shape(1) != 3)
-        throw InvalidInput("points must be an N by 3 array");
-    PointsView view;
-    if (py::isinstance<py::array_t<float>>(points))
-        view.is_float32 = true;
-    else if (!py::isinstance<py::array_t<double>>(points))
-        throw InvalidInput("points must be float32 or float64");
-    view.data = points.data();
-    view.count = points.shape(0);
-    view.row_stride = points.strides(0);
-    view.col_stride = points.strides(1);
-    return view;
-}
-
 Options options_of(const py::dict& d) {
     Options o;
     auto get = [&](const char* key, auto& field) {
@@ -156,7 +141,7 @@ struct CallbackBridge {
 };
 
 py::tuple run(const py::array& points, const py::dict& options, const py::object& progress) {
-    const PointsView view = view_of(points);
+    const PointsView view = points_view(points);
     const Options opts = options_of(options);
     CallbackBridge bridge;
     ProgressFn fn;

@@ -11,4 +11,5 @@ PYBIND11_MODULE(_native, m) {
     scanquad::python::bind_check(m);
     scanquad::python::bind_optimisation(m);
     scanquad::python::bind_io(m);
+    scanquad::python::bind_colors(m);
 }
