@@ -4,7 +4,8 @@
 
 INPUT is one point file (PLY, XYZ/TXT/PTS, OBJ, NPY) or a folder: then every point file in it
 is meshed. OUTPUT's suffix picks the format (.obj, .ply, .glb, .blend); for a folder, OUTPUT is a
-folder and --format picks the suffix. Prints one line of figures per file; a file that fails gets
+folder and --format picks the suffix. Point colours (PLY red/green/blue, colour columns, NPY
+(N, 6)) are carried onto the mesh and written with it. Prints one line of figures per file; a file that fails gets
 a message and the others are still done; the exit status is 1 when any file failed.
 """
 
@@ -38,7 +39,10 @@ def build_parser(presets=("raw", "quality"), align_modes=("axis", "adaptive", "a
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Turn point clouds (3D scans) into watertight, manifold, quad-only meshes.\n"
                     "Reads PLY, XYZ/TXT/PTS columns, OBJ vertices or NPY arrays; writes OBJ, PLY,\n"
-                    "GLB or .blend. Options left out take the preset's value, then the API's.",
+                    "GLB or .blend. Point colours in the file (PLY red/green/blue, 3 colour columns,\n"
+                    "NPY (N, 6)) are carried onto the mesh: PLY red/green/blue, GLB COLOR_0, OBJ\n"
+                    "'v x y z r g b', .blend the attribute \"Col\".\n"
+                    "Options left out take the preset's value, then the API's.",
         epilog="examples:\n"
                "  ... -- scan.ply                      writes scan_quads.obj next to scan.ply\n"
                "  ... -- scan.xyz out/scan.blend --target-faces 5000\n"
@@ -191,11 +195,16 @@ def export(bpy, obj, path, pointio, mesh):
     bpy.context.view_layer.objects.active = obj
     bpy.context.view_layer.update()  # exporters read the evaluated depsgraph
     if suffix == ".obj":
-        pointio.write_obj(path, mesh.vertices, mesh.quads)
+        pointio.write_obj(path, mesh.vertices, mesh.quads, colors=mesh.colors)
+    elif suffix == ".ply" and mesh.colors is not None:  # Blender 3.4's exporter drops point colours
+        pointio.write_ply(path, mesh.vertices, mesh.quads, colors=mesh.colors)
     elif suffix == ".ply":
         export_ply(bpy, path)
     elif suffix == ".glb":
-        bpy.ops.export_scene.gltf(filepath=path, export_format="GLB", use_selection=True)
+        from scanquad import blender_colors
+
+        colors = blender_colors.gltf_color_options() if mesh.colors is not None else {}
+        bpy.ops.export_scene.gltf(filepath=path, export_format="GLB", use_selection=True, **colors)
     elif suffix == ".blend":
         bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(path), copy=True,
                                     check_existing=False)
@@ -216,25 +225,28 @@ def export_ply(bpy, path):
 
 def mesh_one(bpy, scanquad, source, target, options):
     """Mesh one file; returns its figures line. Raises on any failure."""
-    from scanquad import operators, pointio
+    from scanquad import blender_colors, colors, operators, pointio
 
     start = time.perf_counter()
-    points = pointio.read_points(source)
-    mesh = scanquad.quad_mesh(points, **options)
+    cloud = colors.read_cloud(source)  # the points as pointio reads them, and their colours
+    points = cloud.points
+    mesh = scanquad.quad_mesh(points, colors=cloud.colors, **options)
     check = scanquad.check_mesh(mesh.vertices, mesh.quads)
     name = os.path.splitext(os.path.basename(source))[0] + "_quads"
     clear_scene(bpy)
     obj = bpy.data.objects.new(name, operators.mesh_from_quads(name, mesh.vertices, mesh.quads))
+    if mesh.colors is not None:
+        blender_colors.write_point_colors(obj.data, mesh.colors)
     bpy.context.scene.collection.objects.link(obj)
     export(bpy, obj, target, pointio, mesh)
     native = mesh.report.get("seconds", {}).get("total", 0.0)
     return ("%s: %s points -> %s quads, %s vertices; meshed in %.2f s, %.2f s in all; "
-            "watertight %s, genus %s, %s component%s -> %s" % (
+            "watertight %s, genus %s, %s component%s%s -> %s" % (
                 os.path.basename(source), format(len(points), ","),
                 format(len(mesh.quads), ","), format(len(mesh.vertices), ","), native,
                 time.perf_counter() - start, "yes" if check["watertight"] else "NO",
                 check["genus"], check["components"], "" if check["components"] == 1 else "s",
-                target))
+                "; " + cloud.note if cloud.note else "", target))
 
 
 def main(argv):

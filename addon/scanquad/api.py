@@ -9,7 +9,9 @@ from __future__ import annotations
 import math
 import numbers
 import sys
+import time
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
@@ -135,11 +137,13 @@ def _load_native():
 @dataclass
 class QuadMesh:
     """A closed quad mesh: ``vertices`` (#V by 3 float64), ``quads`` (#F by 4 int32,
-    counter-clockwise seen from outside) and the run's ``report`` dict."""
+    counter-clockwise seen from outside), the run's ``report`` dict and, when the points carried
+    colours, ``colors`` (#V by 3 or 4 float32 in 0-1; else None)."""
 
     vertices: np.ndarray
     quads: np.ndarray
     report: dict = field(default_factory=dict)
+    colors: Optional[np.ndarray] = None
 
     def triangles(self) -> np.ndarray:
         """#F*2 by 3 int32: each quad split along its diagonal 0-2."""
@@ -169,6 +173,41 @@ def _as_points(points) -> np.ndarray:
             "points must be an N by 3 array (one x, y, z row per point); got shape %s"
             % (arr.shape,)
         )
+    return arr
+
+
+def _as_colors(colors, points) -> np.ndarray:
+    """#P by 3 or 4 colours as uint8, uint16, float32 or float64 (any memory layout), checked
+    against the #P by 3 points they go with."""
+    try:
+        arr = np.asarray(colors)
+    except Exception as exc:
+        raise ValueError("colors must be an N by 3 or N by 4 array of numbers: %s" % exc) from None
+    if arr.ndim != 2 or arr.shape[1] not in (3, 4):
+        raise ValueError("colors must be an N by 3 (RGB) or N by 4 (RGBA) array, one row per point;"
+                         " got shape %s" % (arr.shape,))
+    if len(arr) != len(points):
+        raise ValueError("colors must have one row per point: %d points but %d colour rows"
+                         % (len(points), len(arr)))
+    if arr.dtype.kind in "iu" and arr.dtype not in (np.uint8, np.uint16):
+        lo, hi = (int(arr.min()), int(arr.max())) if arr.size else (0, 0)
+        if lo < 0 or hi > 255:
+            raise ValueError("integer colors must be 0-255 (or uint16 0-65535); got values from %d to"
+                             " %d" % (lo, hi))
+        arr = arr.astype(np.uint8)
+    elif arr.dtype.kind == "f" and arr.dtype not in (np.float32, np.float64):
+        arr = arr.astype(np.float64)  # float16, longdouble
+    elif arr.dtype.kind not in "uf":
+        raise ValueError("colors must be uint8 (0-255), uint16 (0-65535) or floats (0-1); got dtype %s"
+                         % arr.dtype)
+    if arr.dtype.kind == "f" and arr.size and not (arr.min() >= 0.0 and arr.max() <= 1.0):
+        # Rows whose point is not finite are dropped with their colours: only the others count.
+        bad = ~((arr >= 0.0) & (arr <= 1.0)).all(axis=1) & np.isfinite(points).all(axis=1)
+        if bad.any():
+            row = int(np.argmax(bad))
+            raise ValueError("colors: float colours must lie in 0-1, but row %d holds (%s); divide 0-255"
+                             " colours by 255 (or pass them as uint8) and replace NaN"
+                             % (row, ", ".join("%g" % c for c in arr[row])))
     return arr
 
 
@@ -221,6 +260,7 @@ def quad_mesh(
     reconnect_bad_quads=False,
     align_depth=8,
     threads=0,
+    colors=None,
 ) -> QuadMesh:
     """Mesh an unoriented point cloud into a closed, manifold, outward-oriented quad mesh.
 
@@ -297,8 +337,17 @@ def quad_mesh(
                         shape differs (0-16).
     threads:            threads for the kd-tree and the leaf fits; 0: all cores. The result is
                         the same for every thread count.
+    colors:             None, or the points' colours: #P by 3 (RGB) or 4 (RGBA), uint8 (0-255),
+                        uint16 (0-65535) or floats (0-1). The result's ``colors`` (#V by 3 or 4
+                        float32 in 0-1) holds each vertex's distance-weighted mean of its 8 nearest
+                        samples on its own side of the surface (never from the other side of a
+                        thin part); points with non-finite coordinates drop their colours with
+                        them. report["colors"] counts the vertices coloured from samples and those
+                        (far from every sample, across a filled hole) that took their
+                        neighbours' colour; report["seconds"]["colors"] is its time.
     """
     arr = _as_points(points)
+    color_array = None if colors is None else _as_colors(colors, arr)
     target_faces = _count("target_faces", target_faces, 6, allow_none=True)
     leaf_size = _count("leaf_size", leaf_size, 1)
     rectify_iterations = _count("rectify_iterations", rectify_iterations, 0, maximum=1000)
@@ -370,7 +419,16 @@ def quad_mesh(
         vertices, quads, report = native.quad_mesh(arr, options, progress)
     except native.Cancelled:
         raise Cancelled("quad_mesh was cancelled by its progress callback") from None
-    return QuadMesh(vertices, quads, report)
+    mesh = QuadMesh(vertices, quads, report)
+    if color_array is not None:
+        start = time.perf_counter()
+        mesh.colors, report["colors"] = native.transfer_colors(arr, color_array, vertices, quads,
+                                                               threads=threads)
+        seconds = report.setdefault("seconds", {})
+        total = seconds.pop("total", 0.0)
+        seconds["colors"] = time.perf_counter() - start
+        seconds["total"] = total + seconds["colors"]
+    return mesh
 
 
 def check_mesh(vertices, quads) -> dict:

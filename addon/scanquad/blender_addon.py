@@ -2,12 +2,13 @@
 
 import bpy
 
-from . import operators, props, ui
+from . import importer, operators, props, ui
 
 classes = (
     props.SCANQUAD_PG_settings,
     operators.OBJECT_OT_scanquad_mesh,
     operators.OBJECT_OT_scanquad_check_mesh,
+    importer.IMPORT_SCENE_OT_scanquad_points,
     ui.VIEW3D_PT_scanquad,
     ui.VIEW3D_PT_scanquad_advanced,
     ui.VIEW3D_PT_scanquad_result,
@@ -23,12 +24,15 @@ def register():
     bpy.types.Scene.scanquad = bpy.props.PointerProperty(type=props.SCANQUAD_PG_settings)
     bpy.types.VIEW3D_MT_object.remove(operators.menu_func)
     bpy.types.VIEW3D_MT_object.append(operators.menu_func)
+    bpy.types.TOPBAR_MT_file_import.remove(importer.menu_func_import)
+    bpy.types.TOPBAR_MT_file_import.append(importer.menu_func_import)
 
 
 def unregister():
     operators.cancel_all()
     operators.LAST_RESULTS.clear()
     bpy.types.VIEW3D_MT_object.remove(operators.menu_func)
+    bpy.types.TOPBAR_MT_file_import.remove(importer.menu_func_import)
     if hasattr(bpy.types.Scene, "scanquad"):
         del bpy.types.Scene.scanquad
     for cls in reversed(classes):

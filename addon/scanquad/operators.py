@@ -14,7 +14,7 @@ import bpy
 import numpy as np
 from bpy.props import BoolProperty
 
-from . import api, meshcheck, props
+from . import api, blender_colors, meshcheck, props
 
 POINT_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META", "POINTCLOUD"}
 _SAMPLE_SEED = 0
@@ -46,9 +46,9 @@ def _vertex_array(collection, name="co"):
     return out.reshape(-1, 3)
 
 
-def _sample_surface(mesh, co, count):
+def _sample_surface(mesh, co, count, values=None):
     """count points scattered uniformly (by area) over the mesh's faces, seeded for
-    repeatable results."""
+    repeatable results; with values (#V by C, per vertex), (points, the values at them)."""
     mesh.calc_loop_triangles()
     tris = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int32)
     mesh.loop_triangles.foreach_get("vertices", tris)
@@ -62,12 +62,16 @@ def _sample_surface(mesh, co, count):
     pick = rng.choice(len(area), size=count, p=area / total)
     r1 = np.sqrt(rng.random(count))[:, None]
     r2 = rng.random(count)[:, None]
-    return (1 - r1) * a[pick] + r1 * (1 - r2) * b[pick] + r1 * r2 * c[pick]
+    points = (1 - r1) * a[pick] + r1 * (1 - r2) * b[pick] + r1 * r2 * c[pick]
+    if values is None:
+        return points
+    return points, blender_colors.barycentric(values, tris, pick, r1, r2)
 
 
 def _instanced_point_clouds(obj, depsgraph):
-    """Points of point-cloud geometry that geometry nodes made on obj, in obj's local space."""
-    chunks = []
+    """(points, PointColors or None) of point-cloud geometry that geometry nodes made on obj, in
+    obj's local space."""
+    chunks, colors = [], []
     inverse = np.array(obj.matrix_world.inverted(), dtype=np.float64)
     for inst in depsgraph.object_instances:
         other = inst.object
@@ -78,11 +82,16 @@ def _instanced_point_clouds(obj, depsgraph):
         pts = _vertex_array(other.data.points).astype(np.float64)
         to_local = inverse @ np.array(inst.matrix_world, dtype=np.float64)
         chunks.append(pts @ to_local[:3, :3].T + to_local[:3, 3])
-    return np.concatenate(chunks) if chunks else np.empty((0, 3))
+        colors.append(blender_colors.read_point_colors(other.data, len(pts)))
+    if not chunks:
+        return np.empty((0, 3)), None
+    return np.concatenate(chunks), blender_colors.concatenate(colors)
 
 
-def object_points(obj, depsgraph, faces_mode="SAMPLE", sample_count=20000):
-    """#P by 3 points of the evaluated object (modifiers, geometry nodes) in its local space.
+def object_points(obj, depsgraph, faces_mode="SAMPLE", sample_count=20000, with_colors=False):
+    """#P by 3 points of the evaluated object (modifiers, geometry nodes) in its local space;
+    with_colors: (points, their blender_colors.PointColors or None), the colours of its point
+    colour attribute (interpolated where faces are sampled).
 
     Raises ValueError with the reason when the object has no usable points.
     """
@@ -93,27 +102,34 @@ def object_points(obj, depsgraph, faces_mode="SAMPLE", sample_count=20000):
     evaluated = obj.evaluated_get(depsgraph)
     if obj.type == "POINTCLOUD":
         points = _vertex_array(evaluated.data.points)
+        colors = blender_colors.read_point_colors(evaluated.data, len(points))
     else:
-        points = _mesh_points(evaluated, faces_mode, sample_count)
+        points, colors = _mesh_points(evaluated, faces_mode, sample_count)
     if len(points) == 0:
-        points = _instanced_point_clouds(obj, depsgraph)
+        points, colors = _instanced_point_clouds(obj, depsgraph)
     if len(points) == 0:
         raise ValueError("it has no vertices")
-    return points
+    return (points, colors) if with_colors else points
 
 
 def _mesh_points(evaluated, faces_mode, sample_count):
+    """(points, PointColors or None) of an evaluated object with mesh geometry."""
     data = evaluated.data
     if isinstance(data, bpy.types.Mesh) and (len(data.polygons) == 0 or faces_mode != "SAMPLE"):
-        return _vertex_array(data.vertices)  # the evaluated mesh itself: no copy
+        points = _vertex_array(data.vertices)  # the evaluated mesh itself: no copy
+        return points, blender_colors.read_point_colors(data, len(points))
     mesh = evaluated.to_mesh()
     try:
         if mesh is None:
-            return np.empty((0, 3), dtype=np.float32)
+            return np.empty((0, 3), dtype=np.float32), None
         co = _vertex_array(mesh.vertices)
+        colors = blender_colors.read_point_colors(mesh, len(co))
         if len(mesh.polygons) and faces_mode == "SAMPLE":
-            return _sample_surface(mesh, co, sample_count)
-        return co
+            if colors is None:
+                return _sample_surface(mesh, co, sample_count), None
+            points, values = _sample_surface(mesh, co, sample_count, colors.values)
+            return points, blender_colors.PointColors(values, colors.data_type)
+        return co, colors
     finally:
         evaluated.to_mesh_clear()
 
@@ -169,9 +185,10 @@ def add_result_object(context, source, vertices, quads):
 class Job:
     """One source object: its points in, its mesh (or the reason it failed) out."""
 
-    def __init__(self, name, points):
+    def __init__(self, name, points, colors=None):
         self.name = name
         self.points = points
+        self.colors = colors  # blender_colors.PointColors or None
         self.mesh = None
         self.error = None
         self.seconds = 0.0
@@ -213,7 +230,8 @@ class Worker:
             self.index, self.stage, self.fraction = index, "starting", 0.0
             start = time.perf_counter()
             try:
-                job.mesh = api.quad_mesh(job.points, progress=self.progress, **self.options)
+                colors = job.colors.values if job.colors is not None else None
+                job.mesh = api.quad_mesh(job.points, progress=self.progress, colors=colors, **self.options)
             except api.Cancelled:
                 self.cancelled = True
                 return
@@ -221,6 +239,8 @@ class Worker:
                 job.error = str(exc) or exc.__class__.__name__
             job.seconds = time.perf_counter() - start
             job.points = None  # free the memory early
+            if job.colors is not None:
+                job.colors.values = None
 
 
 def collect_jobs(objects, depsgraph, settings):
@@ -229,11 +249,12 @@ def collect_jobs(objects, depsgraph, settings):
     jobs, errors = [], []
     for obj in objects:
         try:
-            points = object_points(obj, depsgraph, settings.faces_mode, settings.sample_count)
+            points, colors = object_points(obj, depsgraph, settings.faces_mode, settings.sample_count,
+                                           with_colors=True)
         except ValueError as exc:
             errors.append("%s: %s" % (obj.name, exc))
             continue
-        jobs.append(Job(obj.name, points))
+        jobs.append(Job(obj.name, points, colors))
     return jobs, errors
 
 
@@ -310,11 +331,15 @@ def finish_results(context, worker, report):
             continue
         results.append(add_result_object(context, source, job.mesh.vertices, job.mesh.quads))
         entry["object"] = results[-1].name
+        if job.mesh.colors is not None:
+            blender_colors.write_point_colors(results[-1].data, job.mesh.colors, job.colors.data_type)
         report({"INFO"}, _summary(job, worker.options))
         for warning in job.mesh.report.get("warnings", ()):
             report({"WARNING"}, "%s: %s" % (job.name, warning))
     if not results:
         return {"CANCELLED"}
+    if not bpy.app.background and any(job.mesh is not None and job.mesh.colors is not None for job in worker.jobs):
+        blender_colors.show_attribute_colors(context)
     for obj in context.selected_objects:
         obj.select_set(False)
     for obj in results:

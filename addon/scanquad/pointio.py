@@ -140,6 +140,12 @@ def _vertex_element(path, elements):
 
 def read_ply(path) -> np.ndarray:
     """#P by 3 vertex positions of a PLY file (ascii or binary, either byte order)."""
+    return _stack_xyz(read_ply_vertices(path))
+
+
+def read_ply_vertices(path):
+    """The scalar properties of a PLY file's vertex element, by name: a numpy structured array
+    (binary files, the stored types) or a dict of float64 columns (ascii)."""
     path = _check_file(path)
     size = os.path.getsize(path)
     with open(path, "rb") as f:
@@ -162,14 +168,13 @@ def read_ply(path) -> np.ndarray:
         _fail(path, "truncated or lying PLY header: it claims %d vertices (%d bytes of data) but"
               " the file has only %d bytes after the header"
               % (vertex.count, vertex.count * dtype.itemsize, max(size - offset, 0)))
-    data = np.fromfile(path, dtype=dtype, count=vertex.count, offset=offset)
-    return _stack_xyz(data)
+    return np.fromfile(path, dtype=dtype, count=vertex.count, offset=offset)
 
 
 def _stack_xyz(data):
-    kinds = {(data.dtype[axis].kind, data.dtype[axis].itemsize) for axis in "xyz"}
+    kinds = {(data[axis].dtype.kind, data[axis].dtype.itemsize) for axis in "xyz"}
     out_type = np.float32 if kinds == {("f", 4)} else np.float64
-    out = np.empty((len(data), 3), dtype=out_type)
+    out = np.empty((len(data["x"]), 3), dtype=out_type)
     for column, axis in enumerate("xyz"):
         out[:, column] = data[axis]
     return out
@@ -198,33 +203,53 @@ def _read_ply_ascii(path, elements, index, data_start, size):
     if values.size != vertex.count * width:
         _fail(path, "PLY vertex lines do not all hold %d values" % width)
     values = values.reshape(vertex.count, width)
-    names = [p[0] for p in vertex.properties]
-    return values[:, [names.index(axis) for axis in "xyz"]]
+    # Listed backwards so that the first of repeated names wins.
+    return {p[0]: values[:, column] for column, p in reversed(list(enumerate(vertex.properties)))}
 
 
-def write_ply(path, points, quads=None, binary=True, byteorder="<"):
+def _color_bytes(colors):
+    """#P by C uint8 from uint8 colours or floats in 0-1 (rounded, clipped)."""
+    colors = np.asarray(colors)
+    if colors.dtype == np.uint8:
+        return colors
+    return np.clip(np.rint(np.asarray(colors, dtype=np.float64) * 255.0), 0, 255).astype(np.uint8)
+
+
+def write_ply(path, points, quads=None, binary=True, byteorder="<", colors=None):
     """Write #P by 3 points (and optionally #F by 4 quads) as PLY: binary (either byte order,
-    float32 x, y, z) or ascii."""
+    float32 x, y, z) or ascii. colors: #P by 3 or 4 in 0-1 (floats) or uint8, written as uchar
+    red, green, blue (and alpha)."""
     points = np.asarray(points, dtype=np.float64)
     quads = None if quads is None else np.asarray(quads, dtype=np.int32).reshape(-1, 4)
     fmt = "ascii" if not binary else ("binary_little_endian" if byteorder == "<"
                                       else "binary_big_endian")
     header = ["ply", "format %s 1.0" % fmt, "element vertex %d" % len(points),
               "property float x", "property float y", "property float z"]
+    if colors is not None:
+        colors = _color_bytes(colors)
+        header += ["property uchar %s" % name for name in ("red", "green", "blue", "alpha")[:colors.shape[1]]]
+        vertex = np.dtype([(axis, byteorder + "f4") for axis in "xyz"] + [("rgba", "u1", (colors.shape[1],))])
+        rows = np.empty(len(points), dtype=vertex)
+        for column, axis in enumerate("xyz"):
+            rows[axis] = points[:, column]
+        rows["rgba"] = colors
     if quads is not None:
         header += ["element face %d" % len(quads), "property list uchar int vertex_indices"]
     header.append("end_header")
     with open(path, "wb") as f:
         f.write(("\n".join(header) + "\n").encode("ascii"))
         if binary:
-            f.write(points.astype(byteorder + "f4").tobytes())
+            f.write(points.astype(byteorder + "f4").tobytes() if colors is None else rows.tobytes())
             if quads is not None:
                 face = np.dtype([("n", "u1"), ("v", byteorder + "i4", (4,))])
                 rows = np.empty(len(quads), dtype=face)
                 rows["n"], rows["v"] = 4, quads
                 f.write(rows.tobytes())
         else:
-            np.savetxt(f, points, fmt="%.9g")
+            if colors is None:
+                np.savetxt(f, points, fmt="%.9g")
+            else:
+                np.savetxt(f, np.column_stack([points, colors]), fmt=["%.9g"] * 3 + ["%d"] * colors.shape[1])
             if quads is not None:
                 np.savetxt(f, np.column_stack([np.full(len(quads), 4), quads]), fmt="%d")
 
@@ -263,14 +288,15 @@ def _is_number(word):
     return True
 
 
-def read_columns(path) -> np.ndarray:
-    """#P by 3: the first three numeric columns of an XYZ/TXT/PTS file."""
+def read_columns(path, usecols=(0, 1, 2)) -> np.ndarray:
+    """#P by 3: the first three numeric columns of an XYZ/TXT/PTS file (or the columns
+    ``usecols``)."""
     path = _check_file(path)
     skip, delimiter, claimed = _column_layout(path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # "input contained no data": reported below
-            data = np.loadtxt(path, usecols=(0, 1, 2), delimiter=delimiter, comments=("#", "//"),
+            data = np.loadtxt(path, usecols=usecols, delimiter=delimiter, comments=("#", "//"),
                               skiprows=skip, dtype=np.float64, ndmin=2, encoding="utf-8")
     except ValueError as exc:
         _fail(path, "not a file of x y z columns (%s)" % exc)
@@ -305,10 +331,16 @@ def read_obj(path) -> np.ndarray:
         _fail(path, "an OBJ 'v' line holds something that is not a number")
 
 
-def write_obj(path, vertices, quads=None):
-    """Write #V by 3 vertices and optional #F by 4 quads (0-based) as OBJ."""
+def write_obj(path, vertices, quads=None, colors=None):
+    """Write #V by 3 vertices and optional #F by 4 quads (0-based) as OBJ. colors: #V by 3 (or 4,
+    alpha dropped) in 0-1, written as the common ``v x y z r g b`` extension."""
     with open(path, "w") as f:
-        np.savetxt(f, np.asarray(vertices, dtype=np.float64), fmt="v %.9g %.9g %.9g")
+        if colors is None:
+            np.savetxt(f, np.asarray(vertices, dtype=np.float64), fmt="v %.9g %.9g %.9g")
+        else:
+            rgb = np.asarray(colors, dtype=np.float64)[:, :3]
+            np.savetxt(f, np.column_stack([np.asarray(vertices, dtype=np.float64), rgb]),
+                       fmt="v %.9g %.9g %.9g %.6g %.6g %.6g")
         if quads is not None and len(quads):
             np.savetxt(f, np.asarray(quads, dtype=np.int64) + 1, fmt="f %d %d %d %d")
 
@@ -317,6 +349,18 @@ def write_obj(path, vertices, quads=None):
 
 def read_npy(path) -> np.ndarray:
     """#P by 3 from an .npy file holding a numeric (N, 3) or (N, >=3) array."""
+    return npy_points(read_npy_array(path))
+
+
+def npy_points(array) -> np.ndarray:
+    """#P by 3: the first three columns of an (N, >=3) array, float32/float64 kept."""
+    points = array[:, :3]
+    return points if points.dtype.kind == "f" and points.dtype.itemsize >= 4 \
+        else points.astype(np.float64)
+
+
+def read_npy_array(path) -> np.ndarray:
+    """The whole numeric (N, >=3) array of an .npy file, checked against the file's size."""
     path = _check_file(path)
     shape, dtype, data_start = _npy_header(path)
     if len(shape) != 2 or shape[1] < 3:
@@ -331,9 +375,7 @@ def read_npy(path) -> np.ndarray:
         array = np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
         _fail(path, "cannot read the .npy file (%s)" % exc)
-    points = array[:, :3]
-    return points if points.dtype.kind == "f" and points.dtype.itemsize >= 4 \
-        else points.astype(np.float64)
+    return array
 
 
 def _npy_header(path):

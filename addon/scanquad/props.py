@@ -26,10 +26,10 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, St
 from . import api
 from .api import ALIGN_MODES, PRESETS
 
-#: the API's defaults, from quad_mesh's signature (points and progress are not options)
+#: the API's defaults, from quad_mesh's signature (points, colors and progress are not options)
 API_DEFAULTS = {name: param.default
                 for name, param in inspect.signature(api.quad_mesh).parameters.items()
-                if param.default is not inspect.Parameter.empty and name != "progress"}
+                if param.default is not inspect.Parameter.empty and name not in ("progress", "colors")}
 
 #: API option -> the properties that hold it (where the names differ)
 _SHAPED = {

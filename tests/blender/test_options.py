@@ -18,9 +18,10 @@ API_QUAD_MESH = api.quad_mesh  # before any test replaces it
 
 
 def api_option_names():
-    """The keyword options of quad_mesh, read from its signature (follows api.py)."""
+    """The keyword options of quad_mesh, read from its signature (follows api.py); progress and
+    colors are not options."""
     return {name for name, p in inspect.signature(API_QUAD_MESH).parameters.items()
-            if p.default is not inspect.Parameter.empty and name != "progress"}
+            if p.default is not inspect.Parameter.empty and name not in ("progress", "colors")}
 
 
 def _mesh(cloud_name="Opt", points=None, components=1, **options):
@@ -118,7 +119,7 @@ def test_operator_properties_reach_the_api(scene, recorded):
         del expected[name]
     for key, value in expected.items():
         assert props.same_value(options[key], value), (key, options[key], value)
-    assert set(options) - {"progress"} == api_option_names()
+    assert set(options) - {"progress", "colors"} == api_option_names()
 
 
 def test_data_weight_checkbox_off_means_the_api_default(scene, recorded):

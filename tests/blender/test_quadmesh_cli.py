@@ -150,7 +150,7 @@ def _script_module():
 def test_every_api_option_has_a_flag():
     script = _script_module()
     names = {name for name, p in inspect.signature(scanquad.quad_mesh).parameters.items()
-             if p.default is not inspect.Parameter.empty and name != "progress"}
+             if p.default is not inspect.Parameter.empty and name not in ("progress", "colors")}
     assert set(script.FLAG_OPTIONS.values()) | {"fill_weights"} == names
     dests = {action.dest for action in script.build_parser()._actions}
     assert set(script.FLAG_OPTIONS) | {"fill_weight_phi"} <= dests
