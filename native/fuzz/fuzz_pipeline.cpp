@@ -5,11 +5,13 @@
 // Every run must either return a mesh that passes every guarantee of SPEC.md (checked with
 // scanquad::check_mesh: quads only, every vertex used, finite, watertight, manifold, oriented,
 // outward, genus 0, one component; deterministic when run twice) or throw InvalidInput or
-// Cancelled. Anything else is a finding: the harness traps.
+// Cancelled. Anything else is a finding: the harness traps. A mesh then takes fuzzed colours of
+// the cloud (colors.h): one row of values in [0, 1] per vertex, or InvalidInput for bad floats.
 //
-// Input layout (bytes run out -> zeros): flags, option recipe, point recipe, point edits.
+// Input layout (bytes run out -> zeros): flags, option recipe, point recipe, point edits, colours.
 #include "fuzz_bytes.h"
 
+#include "colors.h"
 #include "exceptions.h"
 #include "mesh_check.h"
 #include "pipeline.h"
@@ -247,6 +249,62 @@ void check_guarantees(const Mesh& mesh, const Report& report, bool sphere_topolo
         finding("the report's counts differ from the mesh", detail);
 }
 
+// Colours for the cloud (mode 0: none; 1: uint8 RGB; 2: float32 RGBA in 0-1; 3: float64 RGB in
+// 0-1 with edits to NaN, infinities and values out of range) carried onto the mesh.
+void fuzz_colors(Bytes& in, const PointsView& points, const Mesh& mesh) {
+    const int mode = in.u8() % 4;
+    if (mode == 0 || points.count <= 0) return;
+    Mix mix(in.u32());
+    const size_t n = size_t(points.count), channels = mode == 2 ? 4 : 3;
+    std::vector<uint8_t> bytes;
+    std::vector<float> singles;
+    std::vector<double> doubles;
+    ColorsView colors;
+    colors.count = points.count;
+    colors.channels = int(channels);
+    if (mode == 1) {
+        bytes.resize(n * channels);
+        for (uint8_t& b : bytes) b = uint8_t(mix.next());
+        colors.data = bytes.data();
+        colors.type = ColorType::UInt8;
+    } else if (mode == 2) {
+        singles.resize(n * channels);
+        for (float& f : singles) f = float(mix.unit());
+        colors.data = singles.data();
+        colors.type = ColorType::Float32;
+    } else {
+        doubles.resize(n * channels);
+        for (double& d : doubles) d = mix.unit();
+        const int edits = in.u8() % 4;
+        const double special[] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+                                  -1.0, 255.0, 1.0 + 1e-3};
+        for (int e = 0; e < edits; ++e) doubles[in.u16() % doubles.size()] = special[in.u8() % 5];
+        colors.data = doubles.data();
+        colors.type = ColorType::Float64;
+    }
+    const std::ptrdiff_t elem = mode == 1 ? 1 : mode == 2 ? 4 : 8;
+    colors.col_stride = elem;
+    colors.row_stride = elem * std::ptrdiff_t(channels);
+    ColorTransferOptions options;
+    options.neighbors = 1 + in.u8() % 12;
+    options.threads = 1 + in.u8() % 3;
+    ColorTransferStats stats;
+    std::vector<float> out;
+    try {
+        out = transfer_colors(points, colors, mesh, options, stats);
+    } catch (const InvalidInput& e) {
+        if (mode != 3) finding("colours: an InvalidInput for colours in range:", e.what());
+        return;
+    } catch (const std::exception& e) {
+        finding("colours: an exception other than InvalidInput:", e.what());
+    }
+    if (out.size() != mesh.vertices.size() * channels) finding("colours: not one row per vertex");
+    for (float x : out)
+        if (!(x >= 0.0f && x <= 1.0f)) finding("colours: a value outside [0, 1]");
+    if (stats.from_samples + stats.from_neighbors != int64_t(mesh.vertices.size()))
+        finding("colours: vertices neither from samples nor from neighbours");
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -309,6 +367,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         std::fprintf(stderr, "\n");
     }
     check_guarantees(mesh, report, !options.topology_auto && !options.fill_bridges);
+    fuzz_colors(in, view, mesh);
     if (twice) {  // guarantee 6, across thread counts too
         Mesh again;
         Report r2;

@@ -86,7 +86,7 @@ def readers():
 
 def recipe(flags=0, twice=1, cancel=0, target=(0,), leaf=(2, 40, 0), rectify=0, smooth=0, subdiv=0,
            bits=1, align_depth=8 * 16, threads=2 * 16, wsize=(0,), wdata=(0,), weights=(0,), lam=(0,), shape=1, n=400, seed=1, scale=12, offset=(1,),
-           noise=1, repeat=(1,), edits=(0,)):
+           noise=1, repeat=(1,), edits=(0,), colors=()):
     """Bytes in the order fuzz_pipeline.cpp reads them (see its fuzz_* functions)."""
     b = bytes([flags, twice]) + struct.pack("<H", cancel)
     b += bytes(target[:1]) + bytes(target[1:])
@@ -94,7 +94,7 @@ def recipe(flags=0, twice=1, cancel=0, target=(0,), leaf=(2, 40, 0), rectify=0, 
     b += bytes([rectify, smooth, subdiv, bits, align_depth, threads]) + bytes(wsize) + bytes(wdata)
     b += bytes(weights) + bytes(lam)
     b += bytes([shape]) + struct.pack("<HI", n, seed) + bytes([scale]) + bytes(offset) + bytes([noise])
-    b += bytes(repeat) + bytes(edits)
+    b += bytes(repeat) + bytes(edits) + bytes(colors)
     return b
 
 
@@ -130,6 +130,10 @@ def pipeline():
     write("fuzz_pipeline", "dups", recipe(repeat=(0, 7), n=200))
     write("fuzz_pipeline", "offset-1e9", recipe(offset=(0, 9), scale=3))
     write("fuzz_pipeline", "edits", recipe(edits=(6, 1, 0, 0, 5, 0, 1, 9, 0, 2, 30, 0, 8, 4, 0, 3, 55, 0, 7)))
+    # colours carried onto the mesh: uint8 RGB, float32 RGBA, float64 RGB with a NaN and a 255
+    write("fuzz_pipeline", "colors-u8", recipe(n=1200, colors=(1, 7, 0, 0, 0, 7, 1)))
+    write("fuzz_pipeline", "colors-f32-rgba", recipe(n=800, shape=7, colors=(2, 9, 0, 0, 0, 3, 2)))
+    write("fuzz_pipeline", "colors-f64-bad", recipe(n=600, colors=(3, 5, 0, 0, 0, 2, 10, 0, 0, 40, 0, 3, 4, 0)))
     # tiny inputs around the minimum of 8 points
     for n in (0, 1, 7, 8, 9, 16):
         write("fuzz_pipeline", "n%d" % n, recipe(n=n))
