@@ -22,6 +22,7 @@ constexpr int64_t kMaxBlocks = int64_t(1) << 22;  // blocks of 8^3 sample cells:
 constexpr int64_t kMaxVertexCells = int64_t(1) << 22;
 constexpr std::ptrdiff_t kRowBlock = 1 << 16;       // rows per chunk of a pass over the samples
 constexpr size_t kVertexBlock = 256;                // vertices per work item of a search
+constexpr std::ptrdiff_t kThreadedRows = 200000;    // fewer rows: one thread
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // ------------------------------------------------------------------------------ reading rows
@@ -798,6 +799,7 @@ std::vector<float> transfer_colors(const PointsView& points, const ColorsView& c
     if (options.radii < 1 || options.radii > 16) throw InvalidInput("colors: radii must be 1 to 16");
     ColorTransferOptions o = options;
     o.neighbors = int(std::min<std::ptrdiff_t>(o.neighbors, points.count));
+    if (points.count < kThreadedRows) o.threads = 1;  // below that, starting threads costs more than it saves
     return Transfer(points, colors, mesh, o, stats).run();
 }
 

@@ -54,7 +54,7 @@ struct ColorsView {
 struct ColorTransferOptions {
     int neighbors = 8;   //!< k: the samples averaged per vertex
     int radii = 3;       //!< the reach in search radii, each twice the last (the first: about 2k samples)
-    int threads = 0;     //!< 0: hardware concurrency; the result is the same for every count
+    int threads = 0;     //!< 0: hardware concurrency (one below 200000 rows); the result is the same for every count
 };
 
 struct ColorTransferStats {

@@ -192,7 +192,7 @@ TEST(ColorTransfer, SkipsRowsWithNonFiniteCoordinatesAndTheirColours) {
 }
 
 TEST(ColorTransfer, SameResultForEveryThreadCountAndBothColourTypes) {
-    const std::vector<Vec3> p = noisy(sphere(30000), 0.003);
+    const std::vector<Vec3> p = noisy(sphere(250000), 0.003);  // enough rows for several threads
     std::vector<uint8_t> bytes(3 * p.size());
     std::vector<double> floats(3 * p.size());
     for (size_t i = 0; i < p.size(); ++i)
