@@ -340,24 +340,39 @@ struct SampleCells {
     }
 };
 
+// A sample listed by the pass over the rows, with its block's rank.
+struct Listed {
+    uint32_t block;
+    SampleCells::Sample sample;
+};
+
 // The k nearest samples offered, and how many were offered (beyond k too).
 struct Nearest {
     int found = 0;
     int kept = 0;
-    float d2[kMaxNeighbors];
-    uint32_t index[kMaxNeighbors];
+    //! Nearest first: the squared distance's bits above the row (a distance is never negative, so
+    //! its bits order as it does), so that one comparison orders by distance, then by row.
+    uint64_t key[kMaxNeighbors];
 
+    static uint64_t key_of(float dist2, uint32_t row) {
+        uint32_t bits;
+        std::memcpy(&bits, &dist2, 4);
+        return uint64_t(bits) << 32 | row;
+    }
+    float d2(int j) const {
+        const uint32_t bits = uint32_t(key[j] >> 32);
+        float d;
+        std::memcpy(&d, &bits, 4);
+        return d;
+    }
+    uint32_t index(int j) const { return uint32_t(key[j]); }
     void offer(float dist2, uint32_t row, int k) {
         ++found;
-        if (kept == k && !(dist2 < d2[k - 1] || (dist2 == d2[k - 1] && row < index[k - 1]))) return;
+        const uint64_t x = key_of(dist2, row);
+        if (kept == k && !(x < key[k - 1])) return;
         int at = kept < k ? kept++ : k - 1;
-        while (at > 0 && (dist2 < d2[at - 1] || (dist2 == d2[at - 1] && row < index[at - 1]))) {
-            d2[at] = d2[at - 1];
-            index[at] = index[at - 1];
-            --at;
-        }
-        d2[at] = dist2;
-        index[at] = row;
+        for (; at > 0 && x < key[at - 1]; --at) key[at] = key[at - 1];
+        key[at] = x;
     }
 };
 
@@ -457,18 +472,7 @@ private:
         // The rank of every block (-1: not marked), for the passes' lookups.
         std::vector<int32_t> rank_of(size_t(blocks.grid.cells()));
         for (size_t b = 0; b < rank_of.size(); ++b) rank_of[b] = int32_t(blocks.rank(int64_t(b)));
-        // Calls take(row, block rank, code) for each row of chunk c in a marked block; returns the
-        // number of finite rows.
-        const auto each_sample = [&](size_t c, auto&& take) {
-            const auto [begin, end] = rows_of(c);
-            return points_.is_float32 ? scan_rows<float>(begin, end, sc.cells, blocks.grid, rank_of, take)
-                                      : scan_rows<double>(begin, end, sc.cells, blocks.grid, rank_of, take);
-        };
         // One pass: each chunk lists its samples (block, row, code) and counts them per block.
-        struct Listed {
-            uint32_t block;
-            SampleCells::Sample sample;
-        };
         std::unique_ptr<Listed[]> listed(new Listed[size_t(n)]);  // chunk c's from row c * per_chunk on
         std::vector<size_t> listed_count(chunks, 0);
         std::vector<std::vector<uint32_t>> at(chunks);
@@ -477,15 +481,12 @@ private:
         const bool check = is_float(colors_.type);
         parallel_for(threads_, chunks, 1, [&](size_t c) {
             if (check) bad[c] = first_bad_color(points_, colors_, rows_of(c).first, rows_of(c).second);
-            std::vector<uint32_t>& count = at[c];
-            count.assign(nb, 0);
-            Listed* out = listed.get() + rows_of(c).first;
-            size_t listed_here = 0;
-            finite[c] = each_sample(c, [&](std::ptrdiff_t i, int32_t b, uint32_t code) {
-                ++count[size_t(b)];
-                out[listed_here++] = {uint32_t(b), {uint32_t(i), code}};
-            });
-            listed_count[c] = listed_here;
+            at[c].assign(nb, 0);
+            const auto [begin, end] = rows_of(c);
+            Listed* out = listed.get() + begin;
+            finite[c] = points_.is_float32
+                ? list_rows<float>(begin, end, sc.cells, blocks.grid, rank_of.data(), at[c].data(), out, listed_count[c])
+                : list_rows<double>(begin, end, sc.cells, blocks.grid, rank_of.data(), at[c].data(), out, listed_count[c]);
         });
         for (size_t c = 0; c < chunks; ++c)
             if (bad[c] >= 0) throw_bad_color(bad[c]);
@@ -530,21 +531,23 @@ private:
         return sc;
     }
 
-    // The rows [begin, end) of T coordinates: take(row, block rank, code) for each one in a marked
-    // block (its code: SampleCells::Sample::code); returns the number of rows with finite
-    // coordinates. Positions are taken in 1/128ths of a cell: the cell and the offset in it come
-    // from one conversion, and the bounds test turns non-finite rows away too.
-    template <typename T, typename Take>
-    int64_t scan_rows(std::ptrdiff_t begin, std::ptrdiff_t end, const Grid& cells, const Grid& blocks,
-                      const std::vector<int32_t>& rank_of, Take&& take) const {
+    // The rows [begin, end) of T coordinates in a marked block of `cells` (its blocks `blocks`):
+    // listed into `out` (their count into `listed`) and counted per block into `count`; returns the
+    // number of rows with finite coordinates. Positions are taken in 1/128ths of a cell, so that
+    // the cell and the offset in it come from one conversion; the bounds test turns non-finite
+    // rows away too.
+    template <typename T>
+    int64_t list_rows(std::ptrdiff_t begin, std::ptrdiff_t end, const Grid& cells, const Grid& blocks,
+                      const int32_t* __restrict rank, uint32_t* __restrict count, Listed* __restrict out,
+                      size_t& listed) const {
         const char* base = static_cast<const char*>(points_.data);
         const std::ptrdiff_t rs = points_.row_stride, cs = points_.col_stride;
         const double scale = 128.0 * cells.inverse;
         const double o0 = cells.origin.x(), o1 = cells.origin.y(), o2 = cells.origin.z();
         const double l0 = 128.0 * double(cells.dims[0]), l1 = 128.0 * double(cells.dims[1]), l2 = 128.0 * double(cells.dims[2]);
         const uint32_t bx = uint32_t(blocks.dims[0]), by = uint32_t(blocks.dims[1]);
-        const int32_t* rank = rank_of.data();
         int64_t outside_finite = 0, outside = 0;
+        size_t n = 0;
         for (std::ptrdiff_t i = begin; i < end; ++i) {
             const char* row = base + i * rs;
             T x, y, z;
@@ -562,8 +565,10 @@ private:
             const int32_t b = rank[((a2 >> 10) * by + (a1 >> 10)) * bx + (a0 >> 10)];
             if (b < 0) continue;
             const uint32_t fine = ((a2 >> 7) & 7u) << 6 | ((a1 >> 7) & 7u) << 3 | ((a0 >> 7) & 7u);
-            take(i, b, fine << 21 | (a2 & 127u) << 14 | (a1 & 127u) << 7 | (a0 & 127u));
+            ++count[b];
+            out[n++] = {uint32_t(b), {uint32_t(i), fine << 21 | (a2 & 127u) << 14 | (a1 & 127u) << 7 | (a0 & 127u)}};
         }
+        listed = n;
         return (end - begin) - outside + outside_finite;
     }
 
@@ -609,11 +614,11 @@ private:
             for (size_t a = 1; a < shell.size(); ++a)  // nearest first (a few cells: insertion)
                 for (size_t b = a; b > 0 && shell[b].d2 < shell[b - 1].d2; --b) std::swap(shell[b], shell[b - 1]);
             for (const ShellCell& c : shell) {
-                if (near.kept == k && c.d2 > double(near.d2[k - 1])) break;
+                if (near.kept == k && c.d2 > double(near.d2(k - 1))) break;
                 const uint32_t begin = c.begin, end = c.end;
                 const Vec3f corner =
                     (grid.origin + grid.cell * Vec3(double(c.x), double(c.y), double(c.z)) - pv).cast<float>();
-                float worst = near.kept == k ? near.d2[k - 1] : reach2;
+                float worst = near.kept == k ? near.d2(k - 1) : reach2;
                 // Distances first, in a loop the compiler vectorises; then the few that can count.
                 const uint32_t* in = cells.code.get() + begin;
                 const size_t m = end - begin;
@@ -637,14 +642,14 @@ private:
                         continue;
                     }
                     near.offer(dist2[j], cells.index[begin + j], k);
-                    if (near.kept == k) worst = near.d2[k - 1];
+                    if (near.kept == k) worst = near.d2(k - 1);
                 }
             }
-            if (near.kept == k && double(near.d2[k - 1]) <= r2) break;
+            if (near.kept == k && double(near.d2(k - 1)) <= r2) break;
             if (radius >= reach_) break;
             inner2 = r2;
         }
-        kept_out = near.kept > 0 && turned_away < near.d2[near.kept - 1];
+        kept_out = near.kept > 0 && turned_away < near.d2(near.kept - 1);
     }
 
     // Each vertex: its k nearest samples on its side within the reach (if it finds any). When its
@@ -689,7 +694,7 @@ private:
                 }
                 thin[v] = near.kept > 0 && kept_out;
                 for (int q = 0; q < near.kept; ++q)
-                    __builtin_prefetch(static_cast<const char*>(colors_.data) + std::ptrdiff_t(near.index[q]) * colors_.row_stride);
+                    __builtin_prefetch(static_cast<const char*>(colors_.data) + std::ptrdiff_t(near.index(q)) * colors_.row_stride);
             }
             for (size_t j = 0; j < count; ++j)
                 if (found[j].kept > 0) average(size_t(order[first + j].second), found[j]);
@@ -704,12 +709,12 @@ private:
     // most three times the farthest one kept.
     void average(size_t v, const Nearest& near) {
         const int channels = colors_.channels;
-        const double soften = 0.5 * std::sqrt(double(near.d2[near.kept - 1]));
+        const double soften = 0.5 * std::sqrt(double(near.d2(near.kept - 1)));
         double sum[4] = {0, 0, 0, 0}, weights = 0.0;
         for (int j = 0; j < near.kept; ++j) {
-            const double w = 1.0 / (std::sqrt(double(near.d2[j])) + soften + 1e-300);
+            const double w = 1.0 / (std::sqrt(double(near.d2(j))) + soften + 1e-300);
             weights += w;
-            for (int c = 0; c < channels; ++c) sum[c] += w * channel_at(colors_, std::ptrdiff_t(near.index[j]), c);
+            for (int c = 0; c < channels; ++c) sum[c] += w * channel_at(colors_, std::ptrdiff_t(near.index(j)), c);
         }
         const double scale = 1.0 / (weights * full_scale(colors_.type));
         for (int c = 0; c < channels; ++c)
