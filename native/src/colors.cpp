@@ -194,14 +194,16 @@ Grid grid_around(const Eigen::AlignedBox3d& box, double margin, double cell, int
 }
 
 // The mesh's vertices in a grid (compressed rows: the vertices of cell c are order[start[c] ..
-// start[c + 1])), and for each cell the cone of its vertex normals.
+// start[c + 1])), and for each cell the cone of most of its normals (those within 60 degrees of
+// their mean; folds of the mesh flip a few), the others listed apart.
 struct VertexCells {
     Grid grid;
     std::vector<int32_t> start, order;
     std::vector<Vec3> axis;  //!< per cell: the mean direction of its normals
-    //! Per cell: the sine of the half-angle of its normals' cone about `axis`, or 2 when the
-    //! cone is 90 degrees or wider (or the cell empty).
+    //! Per cell: the sine of the half-angle of the cone about `axis` of its normals within 60
+    //! degrees of it, or 2 when there are none (or the cell is empty).
     std::vector<double> sin;
+    std::vector<int32_t> apart_start, apart;  //!< per cell: its other vertices
 };
 
 VertexCells vertex_cells(const std::vector<Vec3>& vertices, const std::vector<Vec3>& normals, double cell) {
@@ -225,22 +227,32 @@ VertexCells vertex_cells(const std::vector<Vec3>& vertices, const std::vector<Ve
     std::vector<int32_t> fill(vc.start.begin(), vc.start.end() - 1);
     for (size_t i = 0; i < vertices.size(); ++i) vc.order[size_t(fill[size_t(of[i])]++)] = int32_t(i);
     vc.sin.assign(cells, 2.0);
+    vc.apart_start.assign(cells + 1, 0);
     for (size_t c = 0; c < cells; ++c) {
         const double len = vc.axis[c].norm();
-        if (!(len > 0.0)) continue;
-        vc.axis[c] /= len;
+        if (len > 0.0) vc.axis[c] /= len;
         double least = 1.0;
-        for (int32_t k = vc.start[c]; k < vc.start[c + 1]; ++k)
-            least = std::min(least, normals[size_t(vc.order[size_t(k)])].dot(vc.axis[c]));
-        if (least > 0.0) vc.sin[c] = std::sqrt(1.0 - least * least);
+        bool any = false;
+        for (int32_t k = vc.start[c]; k < vc.start[c + 1]; ++k) {
+            const int32_t u = vc.order[size_t(k)];
+            const double d = normals[size_t(u)].dot(vc.axis[c]);
+            if (len > 0.0 && d >= 0.5) {
+                least = std::min(least, d);
+                any = true;
+            } else {
+                vc.apart.push_back(u);
+            }
+        }
+        if (any) vc.sin[c] = std::sqrt(1.0 - least * least);
+        vc.apart_start[c + 1] = int32_t(vc.apart.size());
     }
     return vc;
 }
 
 // The part of the normal line of vertex v that is its own: [lo, hi] along the normal, half-way
 // to the nearest vertex facing the other way behind it and in front of it (within `reach` along
-// the line and one mean edge length from it; edge neighbours are the same sheet). Cells whose
-// normal cone lies within 90 degrees of v's normal hold no such vertex and are skipped.
+// the line and one mean edge length from it; edge neighbours are the same sheet). Where the cone
+// of a cell lies within 90 degrees of v's normal, only the vertices listed apart can face away.
 struct Band {
     double lo = -kInf, hi = kInf;
 };
@@ -258,11 +270,13 @@ Band own_band(const Mesh& mesh, const MeshFrame& f, const VertexCells& vc, size_
         for (int64_t y = lo[1]; y <= hi[1]; ++y)
             for (int64_t x = lo[0]; x <= hi[0]; ++x) {
                 const size_t c = size_t(vc.grid.index(x, y, z));
-                // Every normal of the cell within 90 degrees of n: the angle from n to the cone's
-                // axis plus its half-angle is below 90 degrees, i.e. cos(axis, n) > sin(half-angle).
-                if (vc.axis[c].dot(n) > vc.sin[c]) continue;
-                for (int32_t k = vc.start[c]; k < vc.start[c + 1]; ++k) {
-                    const int32_t u = vc.order[size_t(k)];
+                // The cone within 90 degrees of n: the angle from n to its axis plus its half-angle
+                // is below 90 degrees, i.e. cos(axis, n) > sin(half-angle).
+                const bool cone = vc.axis[c].dot(n) > vc.sin[c];
+                const int32_t* list = cone ? vc.apart.data() + vc.apart_start[c] : vc.order.data() + vc.start[c];
+                const int32_t count = cone ? vc.apart_start[c + 1] - vc.apart_start[c] : vc.start[c + 1] - vc.start[c];
+                for (int32_t k = 0; k < count; ++k) {
+                    const int32_t u = list[k];
                     if (size_t(u) == v || !(f.normals[size_t(u)].dot(n) < 0.0)) continue;
                     const Vec3 w = mesh.vertices[size_t(u)] - p;
                     const double d = w.dot(n);
@@ -431,7 +445,7 @@ public:
         reach_ = std::max(first_radius_ * double(int64_t(1) << (options_.radii - 1)), 0.5 * mean_edge);
         // The bands, within the reach (a sheet farther away holds no sample within it): vertex
         // cells about as large as that search.
-        const VertexCells vc = vertex_cells(mesh_.vertices, frame_.normals, reach_ + mean_edge);
+        const VertexCells vc = vertex_cells(mesh_.vertices, frame_.normals, 2.0 * (reach_ + mean_edge));
         bands_.resize(nv);
         parallel_for(threads_, nv, kVertexBlock, [&](size_t v) { bands_[v] = own_band(mesh_, frame_, vc, v, reach_); });
         const SampleCells cells = sort_samples();
