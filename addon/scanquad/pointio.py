@@ -11,7 +11,8 @@ Readers return a #P by 3 float array (float32 when the file stores float32, else
 - NPY: an (N, 3) or (N, >=3) numeric array, loaded with ``allow_pickle=False``.
 
 Every problem with a file (missing, a folder, truncated, a header that lies, garbage) raises
-``ValueError`` with a message that starts with the file name.
+``ValueError`` with a message that starts with the file name. The points' colours: see
+``scanquad.colors.read_cloud``; ``write_ply`` and ``write_obj`` write colours when given them.
 """
 
 from __future__ import annotations

@@ -187,6 +187,18 @@ def test_non_finite_points_drop_their_colours():
     assert m.report["colors"]["samples"] == 5000
 
 
+def test_debris_dropped_by_topology_auto_lends_no_colour():
+    ball = sphere(20000, seed=6)
+    debris = sphere(40, radius=0.05, center=(3.0, 0.0, 0.0), seed=7)  # a speck beside the ball
+    p = np.vstack([ball, debris])
+    c = np.zeros((len(p), 3), np.uint8)
+    c[:len(ball), 2] = 255   # the ball blue
+    c[len(ball):, 0] = 255   # the speck red
+    m = scanquad.quad_mesh(p, target_faces=1000, topology="auto", colors=c)
+    assert m.report["pieces_dropped"] == 1 and m.report["components"] == 1
+    assert m.colors[:, 0].max() == 0 and m.colors[:, 2].min() > 0.999
+
+
 @pytest.mark.parametrize("bad, words", [
     (np.zeros((10, 3), np.uint8), "one row per point"),
     (np.zeros((5000, 2), np.uint8), "N by 3"),
