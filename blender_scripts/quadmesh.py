@@ -5,9 +5,10 @@
 INPUT is one point file (PLY, XYZ/TXT/PTS, OBJ, NPY) or a folder: then every point file in it
 is meshed, except ScanQuad's own results and files that hold no point data (each skipped with a
 note). OUTPUT's suffix picks the format (.obj, .ply, .glb, .blend); for a folder, OUTPUT is a
-folder and --format picks the suffix. Prints one line of figures per file; a file that fails gets
-a message and the others are still done. Exit status: 0 when every file was meshed, 1 when any
-failed, 2 for bad arguments. --report writes the figures of every file as JSON.
+folder and --format picks the suffix. Point colours (PLY red/green/blue, colour columns, NPY
+(N, 6)) are carried onto the mesh and written with it. Prints one line of figures per file; a
+file that fails gets a message and the others are still done. Exit status: 0 when every file was
+meshed, 1 when any failed, 2 for bad arguments. --report writes the figures of every file as JSON.
 
 The defaults are the operator's: the quality preset and 5000 faces (scanquad.density).
 """
@@ -48,7 +49,10 @@ def build_parser(presets=("raw", "quality"), align_modes=("axis", "adaptive", "a
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Turn point clouds (3D scans) into watertight, manifold, quad-only meshes.\n"
                     "Reads PLY, XYZ/TXT/PTS columns, OBJ vertices or NPY arrays; writes OBJ, PLY,\n"
-                    "GLB or .blend. The defaults are the Blender operator's: the %s preset and\n"
+                    "GLB or .blend. Point colours in the file (PLY red/green/blue, 3 colour columns,\n"
+                    "NPY (N, 6)) are carried onto the mesh: PLY red/green/blue, GLB COLOR_0, OBJ\n"
+                    "'v x y z r g b', .blend the attribute \"Col\".\n"
+                    "The defaults are the Blender operator's: the %s preset and\n"
                     "%d faces; options left out take the preset's value, then the API's."
                     % (default_preset, default_faces),
         epilog="examples:\n"
@@ -316,11 +320,14 @@ def export(bpy, obj, path, pointio, mesh, smooth=True):
     bpy.context.view_layer.update()  # exporters read the evaluated depsgraph
     if suffix == ".obj":
         pointio.write_obj(path, pointio.to_obj_axes(mesh.vertices), mesh.quads,
-                          comments=(MARKER + ", Y up, -Z forward",), smooth=smooth)
+                          comments=(MARKER + ", Y up, -Z forward",), smooth=smooth, colors=mesh.colors)
     elif suffix == ".ply":
-        pointio.write_ply(path, mesh.vertices, mesh.quads, double=True, comments=(MARKER,))
+        pointio.write_ply(path, mesh.vertices, mesh.quads, double=True, comments=(MARKER,), colors=mesh.colors)
     elif suffix == ".glb":
-        bpy.ops.export_scene.gltf(filepath=path, export_format="GLB", use_selection=True)
+        from scanquad import blender_colors
+
+        colors = blender_colors.gltf_color_options() if mesh.colors is not None else {}
+        bpy.ops.export_scene.gltf(filepath=path, export_format="GLB", use_selection=True, **colors)
     elif suffix == ".blend":
         bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(path), copy=True,
                                     check_existing=False)
@@ -359,15 +366,17 @@ def mesh_one(bpy, scanquad, source, target, options, density=("faces", 5000), sm
 
     progress: True, False or None (see StageLines)."""
     import numpy as np
-    from scanquad import density as densities, operators, placement, pointio
+    from scanquad import blender_colors, colors, density as densities, operators, placement, pointio
 
     start = time.perf_counter()
-    points = pointio.read_points(source)
+    cloud = colors.read_cloud(source)  # the points as pointio reads them, and their colours
+    points = cloud.points
     if os.path.splitext(source)[1].lower() == ".obj":
         points = pointio.from_obj_axes(points)  # OBJ is Y up; the mesh is made Z up
     lines = StageLines(os.path.basename(source), len(points), options, density[0] == "edge_length",
                        progress)
-    mesh = densities.quad_mesh(points, density[0], density[1], options, progress=lines)
+    mesh = densities.quad_mesh(points, density[0], density[1], dict(options, colors=cloud.colors),
+                               progress=lines)
     check = scanquad.check_mesh(mesh.vertices, mesh.quads)
     name = os.path.splitext(os.path.basename(source))[0] + "_quads"
     clear_scene(bpy)
@@ -377,16 +386,18 @@ def mesh_one(bpy, scanquad, source, target, options, density=("faces", 5000), sm
     obj = bpy.data.objects.new(name, operators.mesh_from_quads(name, mesh.vertices - offset, mesh.quads,
                                                                smooth))
     obj.location = offset
+    if mesh.colors is not None:
+        blender_colors.write_point_colors(obj.data, mesh.colors)
     bpy.context.scene.collection.objects.link(obj)
     export(bpy, obj, target, pointio, mesh, smooth)
     native = mesh.report.get("seconds", {}).get("total", 0.0)
     line = ("%s: %s points -> %s quads, %s vertices; meshed in %.2f s, %.2f s in all; "
-            "watertight %s, genus %s, %s component%s -> %s" % (
+            "watertight %s, genus %s, %s component%s%s -> %s" % (
                 os.path.basename(source), format(len(points), ","),
                 format(len(mesh.quads), ","), format(len(mesh.vertices), ","), native,
                 time.perf_counter() - start, "yes" if check["watertight"] else "NO",
                 check["genus"], check["components"], "" if check["components"] == 1 else "s",
-                target))
+                "; " + cloud.note if cloud.note else "", target))
     return line, file_record(source, target, points, mesh, check, offset, time.perf_counter() - start)
 
 

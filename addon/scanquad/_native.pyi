@@ -33,3 +33,8 @@ def surface_area(points: np.ndarray) -> dict[str, Any]:
     """points: #P by 3 float64. Returns area (of the pieces topology "auto" keeps, from the cells
     their samples occupy), pieces (each one's area), spacing (the median spacing) and debris_points,
     in the points' units."""
+def transfer_colors(
+    points: np.ndarray, colors: np.ndarray, vertices: np.ndarray, quads: np.ndarray, neighbors: int = ..., threads: int = ...
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """points: #P by 3 float32 or float64; colors: #P by 3 or 4 uint8, uint16, float32 or float64 (any strides);
+    vertices: #V by 3, quads: #F by 4. Returns (#V by 3 or 4 float32 colours in 0-1, stats)."""

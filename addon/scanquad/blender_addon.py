@@ -3,13 +3,14 @@
 import bpy
 from bpy.app.handlers import persistent
 
-from . import operators, props, ui
+from . import importer, operators, props, ui
 
 classes = (
     props.SCANQUAD_PG_settings,
     operators.OBJECT_OT_scanquad_mesh,
     operators.OBJECT_OT_scanquad_check_mesh,
     ui.SCANQUAD_OT_explain,
+    importer.IMPORT_SCENE_OT_scanquad_points,
     ui.VIEW3D_PT_scanquad,
     ui.VIEW3D_PT_scanquad_advanced,
     ui.VIEW3D_PT_scanquad_result,
@@ -41,6 +42,8 @@ def _remove_handler():
         if getattr(handler, "__name__", "") == clear_last_results.__name__ \
                 and getattr(handler, "__module__", "") == clear_last_results.__module__:
             bpy.app.handlers.load_post.remove(handler)
+    bpy.types.TOPBAR_MT_file_import.remove(importer.menu_func_import)
+    bpy.types.TOPBAR_MT_file_import.append(importer.menu_func_import)
 
 
 def unregister():
@@ -48,6 +51,7 @@ def unregister():
     operators.LAST_RESULTS.clear()
     _remove_handler()
     bpy.types.VIEW3D_MT_object.remove(operators.menu_func)
+    bpy.types.TOPBAR_MT_file_import.remove(importer.menu_func_import)
     if hasattr(bpy.types.Scene, "scanquad"):
         del bpy.types.Scene.scanquad
     for cls in reversed(classes):

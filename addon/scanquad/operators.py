@@ -19,7 +19,7 @@ import numpy as np
 from bpy.props import BoolProperty
 from mathutils import Matrix
 
-from . import api, density, meshcheck, placement, progress, props
+from . import api, blender_colors, density, meshcheck, placement, progress, props
 
 POINT_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META", "POINTCLOUD"}
 _SAMPLE_SEED = 0
@@ -51,9 +51,9 @@ def _vertex_array(collection, name="co"):
     return out.reshape(-1, 3)
 
 
-def _sample_surface(mesh, co, count):
+def _sample_surface(mesh, co, count, values=None):
     """count points scattered uniformly (by area) over the mesh's faces, seeded for
-    repeatable results."""
+    repeatable results; with values (#V by C, per vertex), (points, the values at them)."""
     mesh.calc_loop_triangles()
     tris = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int32)
     mesh.loop_triangles.foreach_get("vertices", tris)
@@ -67,12 +67,16 @@ def _sample_surface(mesh, co, count):
     pick = rng.choice(len(area), size=count, p=area / total)
     r1 = np.sqrt(rng.random(count))[:, None]
     r2 = rng.random(count)[:, None]
-    return (1 - r1) * a[pick] + r1 * (1 - r2) * b[pick] + r1 * r2 * c[pick]
+    points = (1 - r1) * a[pick] + r1 * (1 - r2) * b[pick] + r1 * r2 * c[pick]
+    if values is None:
+        return points
+    return points, blender_colors.barycentric(values, tris, pick, r1, r2)
 
 
 def _instanced_point_clouds(obj, depsgraph):
-    """Points of point-cloud geometry that geometry nodes made on obj, in obj's local space."""
-    chunks = []
+    """(points, PointColors or None) of point-cloud geometry that geometry nodes made on obj, in
+    obj's local space."""
+    chunks, colors = [], []
     inverse = np.array(obj.matrix_world.inverted(), dtype=np.float64)
     for inst in depsgraph.object_instances:
         other = inst.object
@@ -83,13 +87,17 @@ def _instanced_point_clouds(obj, depsgraph):
         pts = _vertex_array(other.data.points).astype(np.float64)
         to_local = inverse @ np.array(inst.matrix_world, dtype=np.float64)
         chunks.append(pts @ to_local[:3, :3].T + to_local[:3, 3])
-    return np.concatenate(chunks) if chunks else np.empty((0, 3))
+        colors.append(blender_colors.read_point_colors(other.data, len(pts)))
+    if not chunks:
+        return np.empty((0, 3)), None
+    return np.concatenate(chunks), blender_colors.concatenate(colors)
 
 
-def object_points(obj, depsgraph, faces_mode="SAMPLE", sample_count=20000, linear=None):
+def object_points(obj, depsgraph, faces_mode="SAMPLE", sample_count=20000, linear=None, with_colors=False):
     """#P by 3 points of the evaluated object (modifiers, geometry nodes) in its local space, or
     mapped by the 3 by 3 ``linear`` (before a surface is sampled, so that samples spread evenly in
-    the mapped space).
+    the mapped space); with_colors: (points, their blender_colors.PointColors or None), the
+    colours of its point colour attribute (interpolated where faces are sampled).
 
     Raises ValueError with the reason when the object has no usable points.
     """
@@ -100,13 +108,15 @@ def object_points(obj, depsgraph, faces_mode="SAMPLE", sample_count=20000, linea
     evaluated = obj.evaluated_get(depsgraph)
     if obj.type == "POINTCLOUD":
         points = _mapped(_vertex_array(evaluated.data.points), linear)
+        colors = blender_colors.read_point_colors(evaluated.data, len(points))
     else:
-        points = _mesh_points(evaluated, faces_mode, sample_count, linear)
+        points, colors = _mesh_points(evaluated, faces_mode, sample_count, linear)
     if len(points) == 0:
-        points = _mapped(_instanced_point_clouds(obj, depsgraph), linear)
+        points, colors = _instanced_point_clouds(obj, depsgraph)
+        points = _mapped(points, linear)
     if len(points) == 0:
         raise ValueError("it has no vertices")
-    return points
+    return (points, colors) if with_colors else points
 
 
 def _mapped(points, linear):
@@ -114,17 +124,23 @@ def _mapped(points, linear):
 
 
 def _mesh_points(evaluated, faces_mode, sample_count, linear=None):
+    """(points, PointColors or None) of an evaluated object with mesh geometry."""
     data = evaluated.data
     if isinstance(data, bpy.types.Mesh) and (len(data.polygons) == 0 or faces_mode != "SAMPLE"):
-        return _mapped(_vertex_array(data.vertices), linear)  # the evaluated mesh itself: no copy
+        points = _vertex_array(data.vertices)  # the evaluated mesh itself: no copy
+        return _mapped(points, linear), blender_colors.read_point_colors(data, len(points))
     mesh = evaluated.to_mesh()
     try:
         if mesh is None:
-            return np.empty((0, 3), dtype=np.float32)
+            return np.empty((0, 3), dtype=np.float32), None
         co = _mapped(_vertex_array(mesh.vertices), linear)
+        colors = blender_colors.read_point_colors(mesh, len(co))
         if len(mesh.polygons) and faces_mode == "SAMPLE":
-            return _sample_surface(mesh, co, sample_count)
-        return co
+            if colors is None:
+                return _sample_surface(mesh, co, sample_count), None
+            points, values = _sample_surface(mesh, co, sample_count, colors.values)
+            return points, blender_colors.PointColors(values, colors.data_type)
+        return co, colors
     finally:
         evaluated.to_mesh_clear()
 
@@ -197,16 +213,18 @@ class Job:
 
     points: #P by 3 in the source's metric frame (its local axes, world lengths); to_local: 3 by 3,
     back into its local space; pointer: the source's as_pointer(), to find it again however it
-    was renamed or moved; note: a warning about the source's own coordinates, or None.
+    was renamed or moved; note: a warning about the source's own coordinates, or None; colors:
+    the points' blender_colors.PointColors, or None.
     """
 
-    def __init__(self, name, points, to_local=None, pointer=None, note=None):
+    def __init__(self, name, points, to_local=None, pointer=None, note=None, colors=None):
         self.name = name
         self.points = points
         self.count = len(points) if points is not None else 0
         self.to_local = to_local
         self.pointer = pointer
         self.note = note
+        self.colors = colors
         self.mesh = None
         self.error = None
         self.seconds = 0.0
@@ -280,13 +298,18 @@ class Worker:
                     job.error += "; " + job.note
             job.seconds = time.perf_counter() - start
             job.points = None  # free the memory early
+            if job.colors is not None:
+                job.colors.values = None
             self.run_progress.finish_job()
 
     def _mesh(self, job):
+        options = dict(self.options)
+        if job.colors is not None:
+            options["colors"] = job.colors.values
         if self.density is None:
-            return api.quad_mesh(job.points, progress=self.progress, **self.options)
+            return api.quad_mesh(job.points, progress=self.progress, **options)
         mode, value = self.density
-        return density.quad_mesh(job.points, mode, value, self.options, progress=self.progress)
+        return density.quad_mesh(job.points, mode, value, options, progress=self.progress)
 
 
 def collect_jobs(objects, depsgraph, settings):
@@ -308,10 +331,11 @@ def read_job(obj, depsgraph, settings):
     linear, to_local = placement.metric_frame(obj.evaluated_get(depsgraph).matrix_world)
     if np.array_equal(linear, np.eye(3)):
         linear = to_local = None  # the points as Blender holds them, float32, not copied
-    points = object_points(obj, depsgraph, settings.faces_mode, settings.sample_count, linear)
+    points, colors = object_points(obj, depsgraph, settings.faces_mode, settings.sample_count, linear,
+                                   with_colors=True)
     local = points if to_local is None else points @ to_local.T
     note = placement.float32_precision_note(local)
-    return Job(obj.name, points, to_local, obj.as_pointer(), note)
+    return Job(obj.name, points, to_local, obj.as_pointer(), note, colors)
 
 
 def native_problem():
@@ -397,6 +421,8 @@ def finish_results(context, worker, report, smooth=True):
         results.append(add_result_object(context, source, vertices, job.mesh.quads, offset, smooth))
         entry["object"] = results[-1].name
         entry["offset"] = tuple(float(x) for x in offset)
+        if job.mesh.colors is not None:
+            blender_colors.write_point_colors(results[-1].data, job.mesh.colors, job.colors.data_type)
         report({"INFO"}, _summary(job, worker.options))
         for warning in job.mesh.report.get("warnings", ()):
             report({"WARNING"}, "%s: %s" % (name, warning))
@@ -407,6 +433,8 @@ def finish_results(context, worker, report, smooth=True):
     if not results:
         LAST_RESULTS.clear()  # a run that made nothing leaves no Last Result behind
         return {"CANCELLED"}
+    if not bpy.app.background and any(job.mesh is not None and job.mesh.colors is not None for job in worker.jobs):
+        blender_colors.show_attribute_colors(context)
     for obj in context.selected_objects:
         obj.select_set(False)
     for obj in results:
