@@ -57,37 +57,87 @@ def write_ply_points(path, points) -> None:
 
 
 def read_off(path):
-    """(V #V by 3 float64, F #F by 3 int64) of a triangle OFF file (polygons are fanned)."""
+    """(V #V by 3 float64, F #F by 3 int64) of a triangle OFF file (polygons are fanned).
+
+    Accepts the OFF variants with extra per-vertex or per-face fields (COFF, NOFF, colours after
+    a face's indices): only the coordinates and the indices are read."""
     with open(path, "r") as f:
         tokens = []
         for line in f:
             line = line.split("#", 1)[0].strip()
             if line:
                 tokens.append(line)
-    if not tokens[0].startswith("OFF"):
-        raise ValueError("%s: not an OFF file" % path)
-    header = tokens[0][3:].split() or tokens.pop(1).split()
+    keyword = tokens[0].split()[0]
+    if not keyword.endswith("OFF") or "4" in keyword:
+        raise ValueError("%s: not a 3D OFF file" % path)
+    header = tokens[0][len(keyword):].split() or tokens.pop(1).split()
     nv, nf = int(header[0]), int(header[1])
     body = tokens[1:]
     verts = np.array([row.split()[:3] for row in body[:nv]], dtype=np.float64)
     tris = []
     for row in body[nv:nv + nf]:
-        ids = [int(x) for x in row.split()]
-        n = ids[0]
-        ring = ids[1:1 + n]
+        words = row.split()
+        n = int(words[0])
+        ring = [int(x) for x in words[1:1 + n]]
         tris.extend((ring[0], ring[i], ring[i + 1]) for i in range(1, n - 1))
     return verts, np.array(tris, dtype=np.int64)
 
 
+def read_xyz(path) -> np.ndarray:
+    """#P by 3 float64 points of a whitespace-separated text file (x y z first on each line)."""
+    return np.loadtxt(path, usecols=(0, 1, 2), dtype=np.float64, ndmin=2)
+
+
+def cap_holes(verts, tris):
+    """(verts, tris, loop lengths) with every boundary loop closed by a fan around its centroid (a
+    triangle hole by one triangle): the repair for models with a few small holes or a flat cut.
+    Loops are followed along the boundary's directed edges, so the caps keep the orientation.
+    The caller checks the result (bench_metrics.polygon_topology), e.g. for pinched loops."""
+    tris = np.asarray(tris, dtype=np.int64)
+    directed = np.stack([tris, np.roll(tris, -1, axis=1)], axis=-1).reshape(-1, 2)
+    edges = set(map(tuple, directed.tolist()))
+    boundary = [(a, b) for a, b in directed.tolist() if (b, a) not in edges]
+    after = {b: a for a, b in boundary}  # each boundary edge a -> b; the hole runs b -> a
+    verts = [np.asarray(verts, dtype=np.float64)]
+    caps, lengths, seen, n_v = [], [], set(), len(verts[0])
+    for start in after:
+        if start in seen:
+            continue
+        loop, v = [], start
+        while v not in seen:
+            seen.add(v)
+            loop.append(v)
+            v = after[v]
+        lengths.append(len(loop))
+        if len(loop) == 3:
+            caps.append(loop)
+            continue
+        verts.append(verts[0][loop].mean(axis=0, keepdims=True))
+        caps.extend((loop[i], loop[(i + 1) % len(loop)], n_v) for i in range(len(loop)))
+        n_v += 1
+    if not caps:
+        return verts[0], tris, []
+    return np.concatenate(verts), np.concatenate([tris, np.array(caps, dtype=np.int64)]), lengths
+
+
 def cgal_models(cache_dir, names=CGAL_MODELS):
-    """{name: path of data/meshes/<name>.off}, extracting what is missing into cache_dir.
+    """{name: path of data/meshes/<name>.off}, extracting what is missing into cache_dir
+    (cgal_files). Returns {} with a printed message when the data set is unavailable."""
+    paths = cgal_files(cache_dir, ["data/meshes/%s.off" % n for n in names])
+    return {n: paths["data/meshes/%s.off" % n] for n in names if paths}
+
+
+def cgal_files(cache_dir, members):
+    """{member: path} of files of CGAL's data set (members like "data/points_3/kitten.xyz"),
+    extracting what is missing into cache_dir.
 
     Uses /usr/share/doc/libcgal-dev/data.tar.gz when libcgal-demo is installed, else
     ``apt-get download libcgal-demo`` + ``dpkg -x`` into the cache. Returns {} with a printed
-    message when neither works (the benchmark then skips those clouds)."""
+    message when neither works (the benchmark then skips those clouds); a member the data set
+    does not have raises tar's error."""
     out_dir = os.path.join(cache_dir, "cgal")
-    paths = {n: os.path.join(out_dir, "data", "meshes", n + ".off") for n in names}
-    missing = [n for n, p in paths.items() if not os.path.exists(p)]
+    paths = {m: os.path.join(out_dir, m) for m in members}
+    missing = [m for m, p in paths.items() if not os.path.exists(p)]
     if not missing:
         return paths
     os.makedirs(out_dir, exist_ok=True)
@@ -108,8 +158,7 @@ def cgal_models(cache_dir, names=CGAL_MODELS):
                   "'apt-get install libcgal-demo' or check 'apt-get download libcgal-demo'. "
                   "Skipping the mesh-sampled clouds." % exc)
             return {}
-    members = ["data/meshes/%s.off" % n for n in missing]
-    subprocess.run(["tar", "-xzf", tarball, "-C", out_dir] + members, check=True, timeout=300)
+    subprocess.run(["tar", "-xzf", tarball, "-C", out_dir] + missing, check=True, timeout=300)
     shutil.rmtree(os.path.join(out_dir, "pkg"), ignore_errors=True)
     return paths
 
@@ -167,11 +216,25 @@ def add_noise(points, fraction, seed) -> np.ndarray:
     return (points + rng.normal(scale=sigma, size=points.shape)).astype(points.dtype)
 
 
+TORUS_RADII = (1.0, 0.35)  # the analytic torus: tube radius 0.35 around a circle of radius 1 in z = 0
+
+
+def torus(n, seed) -> np.ndarray:
+    """n area-uniform samples of the torus of TORUS_RADII (topology_clouds' sampler)."""
+    import topology_clouds
+
+    return topology_clouds.torus(n, seed, *TORUS_RADII)[0]
+
+
 def analytic_distance(shape, points) -> np.ndarray:
-    """Distance of #P by 3 points to an analytic ground truth: 'sphere' (unit) or 'square'."""
+    """Distance of #P by 3 points to an analytic ground truth: 'sphere' (unit), 'square' or
+    'torus' (TORUS_RADII)."""
     p = np.asarray(points, dtype=np.float64)
     if shape == "sphere":
         return np.abs(np.linalg.norm(p, axis=1) - 1.0)
+    if shape == "torus":
+        big, small = TORUS_RADII
+        return np.abs(np.hypot(np.hypot(p[:, 0], p[:, 1]) - big, p[:, 2]) - small)
     if shape == "square":
         dx = np.maximum(np.maximum(-p[:, 0], p[:, 0] - 1.0), 0.0)
         dy = np.maximum(np.maximum(-p[:, 1], p[:, 1] - 1.0), 0.0)

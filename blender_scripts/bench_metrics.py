@@ -141,6 +141,25 @@ def polygon_topology(verts, corners, sizes) -> dict:
     }
 
 
+def mesh_topology(scanquad, verts, corners, sizes, log=print) -> dict:
+    """polygon_topology's dict; for an all-quad mesh closed, manifold, components and genus are
+    scanquad.check_mesh's (cross-checked against the numpy checker: a disagreement is logged and
+    kept under "checker_disagreement") and "check" holds check_mesh's whole dict."""
+    topo = polygon_topology(verts, corners, sizes)
+    row = dict(topo, checked_by="numpy")
+    if topo["quad_share"] == 1.0:
+        check = scanquad.check_mesh(verts, np.asarray(corners).reshape(-1, 4))
+        row.update(closed=bool(check["watertight"] and check["oriented"]),
+                   manifold=bool(check["manifold"]), components=int(check["components"]),
+                   genus=check["genus"], checked_by="scanquad.check_mesh", check=check)
+        same = (row["closed"] == topo["closed"] and row["manifold"] == topo["manifold"]
+                and row["components"] == topo["components"] and row["genus"] == topo["genus"])
+        if not same:
+            row["checker_disagreement"] = {k: topo[k] for k in ("closed", "manifold", "components", "genus")}
+            log("    WARNING: check_mesh and the numpy checker disagree: %s" % row["checker_disagreement"])
+    return row
+
+
 # ----------------------------------------------------------------------------------- geometry
 
 def _poly_lists(verts, corners, sizes):
@@ -182,6 +201,15 @@ def self_intersections(verts, corners, sizes, tree=None, chunk=1_000_000) -> int
     return count
 
 
+def count_self_intersections(verts, corners, sizes, check=None, tree=None):
+    """(count, how) of face pairs that intersect and share no vertex: scanquad.check_mesh's
+    "self_intersections" when `check` (its dict) has that key, else self_intersections()
+    (BVHTree.overlap, in Blender)."""
+    if check is not None and check.get("self_intersections") is not None:
+        return int(check["self_intersections"]), "scanquad.check_mesh"
+    return self_intersections(verts, corners, sizes, tree), "BVHTree.overlap"
+
+
 def nearest_distances(tree, points, limit=None, seed=0) -> np.ndarray:
     """Distance from each point (or a random subset of `limit`) to the BVH's surface."""
     pts = np.asarray(points, dtype=np.float64)
@@ -191,18 +219,24 @@ def nearest_distances(tree, points, limit=None, seed=0) -> np.ndarray:
     return np.fromiter((find(p)[3] for p in pts.tolist()), dtype=np.float64, count=len(pts))
 
 
-def sample_polygons(verts, corners, sizes, n, seed=0) -> np.ndarray:
-    """n points area-weighted on a polygon mesh (faces fanned into triangles) plus its vertices."""
-    v = np.asarray(verts, dtype=np.float64)
+def fan_triangles(corners, sizes) -> np.ndarray:
+    """#T by 3 vertex indices: each face fanned from its first corner (a quad a b c d gives
+    a b c and a c d, its 0-2 diagonal)."""
     corners = np.asarray(corners, dtype=np.int64)
     sizes = np.asarray(sizes, dtype=np.int64)
     starts = _face_starts(sizes)
     offs = np.arange(len(corners)) - np.repeat(starts, sizes)
     inner = (offs >= 1) & (offs <= np.repeat(sizes, sizes) - 2)
     first = np.repeat(corners[starts], sizes)[inner]
-    second = corners[inner]
-    third = corners[np.flatnonzero(inner) + 1]
-    a, b, c = v[first], v[second], v[third]
+    return np.column_stack([first, corners[inner], corners[np.flatnonzero(inner) + 1]])
+
+
+def sample_polygons(verts, corners, sizes, n, seed=0) -> np.ndarray:
+    """n points area-weighted on a polygon mesh (faces fanned into triangles) plus its vertices."""
+    v = np.asarray(verts, dtype=np.float64)
+    corners = np.asarray(corners, dtype=np.int64)
+    tris = fan_triangles(corners, sizes)
+    a, b, c = v[tris[:, 0]], v[tris[:, 1]], v[tris[:, 2]]
     area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
     rng = np.random.default_rng(seed)
     cdf = np.cumsum(area)
@@ -227,3 +261,23 @@ def available_mib():
         return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
     except (ValueError, OSError):
         return None
+
+
+# ---------------------------------------------------------------- distances with Open3D (python3)
+
+def open3d_distances(queries, verts=None, tris=None, points=None) -> np.ndarray:
+    """Distance from each of #Q by 3 queries to a triangle mesh (verts #V by 3, tris #T by 3;
+    Open3D's RaycastingScene, float32) or to a point set (points #P by 3: the nearest point,
+    Open3D's NearestNeighborSearch, float64). For /usr/bin/python3 with python3-open3d."""
+    import open3d as o3d
+
+    q = np.ascontiguousarray(queries, dtype=np.float64)
+    if points is not None:
+        nns = o3d.core.nns.NearestNeighborSearch(o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float64)))
+        nns.knn_index()
+        _, d2 = nns.knn_search(o3d.core.Tensor(q), 1)
+        return np.sqrt(d2.numpy()[:, 0])
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(np.ascontiguousarray(verts, dtype=np.float32)),
+                        o3d.core.Tensor(np.ascontiguousarray(tris, dtype=np.uint32)))
+    return scene.compute_distance(o3d.core.Tensor(q.astype(np.float32))).numpy().astype(np.float64)

@@ -128,6 +128,16 @@ def peers(cloud_path, work, target, timeout, log):
                       "--quadriflow"], prefix + "_vol", timeout, log)
     for step, method in (("volume", "volume"), ("volume_quadriflow", "volume+quadriflow")):
         out[method] = _peer_result(res, step, prefix + "_vol." + step + ".npz")
+    out.update(poisson_quadriflow(cloud_path, prefix, target, timeout, log))
+    return out
+
+
+def poisson_quadriflow(cloud_path, prefix, target, timeout, log):
+    """{"poisson": (mesh or None, info), "poisson+quadriflow": (...)}: Open3D's Poisson in
+    /usr/bin/python3, then Blender's QuadriFlow on its mesh, each process capped at `timeout`
+    seconds; files PREFIX_o3d.*, PREFIX_o3dqf.*. The second's seconds and memory are the
+    pipeline's (Poisson's plus QuadriFlow's; the larger peak)."""
+    out = {}
     if not os.path.exists(PEER_PYTHON):
         out["poisson"] = out["poisson+quadriflow"] = (None, {"ok": False, "skipped": True,
                                                              "error": "no %s" % PEER_PYTHON})
@@ -141,7 +151,7 @@ def peers(cloud_path, work, target, timeout, log):
         out["poisson+quadriflow"] = (None, {"ok": False, "skipped": out["poisson"][1].get("skipped"),
                                             "error": "no Poisson mesh (%s)" % why})
         return out
-    res = run_worker([blender] + BLENDER_ARGS + ["-P", os.path.join(HERE, "bench_peers.py"), "--",
+    res = run_worker([blender_binary()] + BLENDER_ARGS + ["-P", os.path.join(HERE, "bench_peers.py"), "--",
                       "quadriflow", prefix + "_o3d.open3d.npz", prefix + "_o3dqf", "--target",
                       str(target)], prefix + "_o3dqf", timeout, log)
     mesh, info = _peer_result(res, "quadriflow", prefix + "_o3dqf.quadriflow.npz")
@@ -167,21 +177,10 @@ def measure(scanquad, mesh, points, cloud, diag, log):
     """Topology (scanquad.check_mesh for quad meshes, the numpy checker for others; both are
     run on quad meshes and must agree), self-intersections and distances."""
     verts, corners, sizes = mesh
-    topo = bench_metrics.polygon_topology(verts, corners, sizes)
-    row = dict(topo)
-    row["checked_by"] = "numpy"
-    if topo["quad_share"] == 1.0:
-        check = scanquad.check_mesh(verts, np.asarray(corners).reshape(-1, 4))
-        row.update(closed=bool(check["watertight"] and check["oriented"]),
-                   manifold=bool(check["manifold"]), components=int(check["components"]),
-                   genus=check["genus"], checked_by="scanquad.check_mesh")
-        same = (row["closed"] == topo["closed"] and row["manifold"] == topo["manifold"]
-                and row["components"] == topo["components"] and row["genus"] == topo["genus"])
-        if not same:
-            row["checker_disagreement"] = {k: topo[k] for k in ("closed", "manifold", "components", "genus")}
-            log("    WARNING: check_mesh and the numpy checker disagree: %s" % row["checker_disagreement"])
+    row = bench_metrics.mesh_topology(scanquad, verts, corners, sizes, log)
     tree = bench_metrics.bvh(verts, corners, sizes)
-    row["self_intersections"] = bench_metrics.self_intersections(verts, corners, sizes, tree)
+    row["self_intersections"], row["self_intersections_by"] = bench_metrics.count_self_intersections(
+        verts, corners, sizes, row.pop("check", None), tree)
     d = bench_metrics.nearest_distances(tree, points, limit=DISTANCE_SAMPLES, seed=1)
     row["mean_pct"], row["max_pct"] = bench_metrics.summary(d, diag)
     row["gt_mean_pct"] = row["gt_max_pct"] = None
@@ -538,11 +537,11 @@ topology by `scanquad.check_mesh` for all-quad meshes (cross-checked by the benc
 polygon checker) and by that checker for the others; **quads** share of 4-sided faces;
 **valence 4** share of vertices with 4 edges; **comp.**/**genus** from V - E + F per component
 (closed manifold meshes only); **self-x** pairs of faces that intersect and share no vertex
-(`BVHTree.overlap` of the mesh with itself); **mean d / max d** distance from the samples to the
-surface (`BVHTree.find_nearest`, at most %s random samples); **GT mean / GT max** distance from
-%s points sampled on the output surface (plus its vertices) to the surface the cloud was made
-from (the CGAL mesh, or the exact sphere/square). Distances in %% of the cloud's bounding-box
-diagonal.
+(`scanquad.check_mesh`'s count when it has one, else `BVHTree.overlap` of the mesh with
+itself); **mean d / max d** distance from the samples to the surface (`BVHTree.find_nearest`,
+at most %s random samples); **GT mean / GT max** distance from %s points sampled on the output
+surface (plus its vertices) to the surface the cloud was made from (the CGAL mesh, or the exact
+sphere/square). Distances in %% of the cloud's bounding-box diagonal.
 
 %s
 Time against points (log-log; the floor is native/bench/benchmark.cpp's single-thread

@@ -115,20 +115,27 @@ def camera_and_render(bpy, scene, size, out_png, percentage=100):
     cam.rotation_euler = (math.pi / 2 - elevation, 0.0, 0.0)
     cam_data.clip_end = 4 * distance
     scene.camera = cam
+    workbench(bpy, scene, 1600, 800, (0.92, 0.93, 0.95), cavity=True)
+    scene.render.resolution_percentage = percentage
+    scene.render.filepath = out_png
+
+
+def workbench(bpy, scene, width, height, background, cavity):
+    """Workbench PNG renders of width by height pixels: studio light, material colours, 8 AA
+    samples, on an opaque background of the given RGB colour."""
     render = scene.render
     render.engine = "BLENDER_WORKBENCH"
-    render.resolution_x, render.resolution_y, render.resolution_percentage = 1600, 800, percentage
+    render.resolution_x, render.resolution_y, render.resolution_percentage = width, height, 100
     render.film_transparent = False
-    render.filepath = out_png
     render.image_settings.file_format = "PNG"
     shading = scene.display.shading
     shading.light = "STUDIO"
     shading.color_type = "MATERIAL"
-    shading.show_cavity = True
+    shading.show_cavity = cavity
     scene.display.render_aa = "8"
     if scene.world is None:
         scene.world = bpy.data.worlds.new("World")
-    scene.world.color = (0.92, 0.93, 0.95)
+    scene.world.color = background
 
 
 # ------------------------------------------------------------------------ the demo
