@@ -252,19 +252,27 @@ def peer(scanquad, cloud, args, log):
         info = res["poisson+quadriflow"][1]
         meta = {"info": info, "poisson": res["poisson"][1], "timeout": args.peer_timeout,
                 "timed_out": "timed out" in str(info.get("error", ""))}
+        write_json(meta_path, meta)
     else:
         log("  peers: cached in %s" % os.path.relpath(folder, REPO))
     mesh = benchmark.load_mesh(npz) if meta["info"].get("ok") and os.path.exists(npz) else None
     version = [FIGURES_VERSION, self_intersections_by(scanquad)]
     if mesh is not None and meta.get("figures_version") != version:
-        meta["row"] = measure(scanquad, [mesh], cloud, work_dir(args), log)[0]
-        meta["figures_version"] = version
-    with open(meta_path, "w") as f:
-        json.dump(meta, f, indent=1, default=str)
-    row = dict(meta.get("row", {}), ok=mesh is not None, seconds=meta["info"].get("seconds"),
+        meta["row"] = measured(scanquad, mesh, cloud, args, log)
+        meta["figures_version"] = version if meta["row"]["ok"] else None
+        write_json(meta_path, meta)
+    row = dict(meta.get("row", {}), seconds=meta["info"].get("seconds"),
                poisson_s=meta["poisson"].get("seconds"), quadriflow_s=meta["info"].get("quadriflow_s"),
-               error=None if mesh is not None else failure(meta), cache=folder)
+               cache=folder)
+    if mesh is None:
+        row.update(ok=False, error=failure(meta))
+    row.setdefault("ok", True)
     return {"mesh": mesh, "row": row}
+
+
+def write_json(path, data):
+    with open(path, "w") as f:
+        json.dump(data, f, indent=1, default=str)
 
 
 def self_intersections_by(scanquad):
@@ -366,9 +374,18 @@ def run_scanquad(scanquad, cloud, options, args, log):
         mesh, info = benchmark.run_scanquad(scanquad, cloud["points"], args.target_faces, options)
     except Exception as exc:  # a failure is a result
         return {"ok": False, "error": "%s: %s" % (type(exc).__name__, exc)}, None
-    row = measure(scanquad, [mesh], cloud, work_dir(args), log)[0]
-    row.update(info, ok=True)
+    row = measured(scanquad, mesh, cloud, args, log)
+    row.update(info)
     return row, mesh
+
+
+def measured(scanquad, mesh, cloud, args, log):
+    """measure() of one mesh, with ok=True; a failure is recorded (ok=False, error), not raised."""
+    try:
+        return dict(measure(scanquad, [mesh], cloud, work_dir(args), log)[0], ok=True)
+    except Exception as exc:
+        log("  measuring failed: %s: %s" % (type(exc).__name__, exc))
+        return {"ok": False, "error": "measuring failed: %s: %s" % (type(exc).__name__, str(exc)[:300])}
 
 
 def load_run(path):
@@ -536,10 +553,9 @@ def main(argv):
     if args.compare:
         print(compare(rows, args.compare))
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump({"command": command_line(argv), "preset": args.preset, "options": options,
-                       "target": args.target_faces, "machine": benchmark.machine(),
-                       "seconds": time.perf_counter() - start, "rows": rows}, f, indent=1, default=str)
+        write_json(args.json, {"command": command_line(argv), "preset": args.preset, "options": options,
+                               "target": args.target_faces, "machine": benchmark.machine(),
+                               "seconds": time.perf_counter() - start, "rows": rows})
     log("bench_fidelity: %d clouds in %.0f s" % (len(rows), time.perf_counter() - start))
     return 0
 

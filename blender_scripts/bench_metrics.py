@@ -267,8 +267,9 @@ def available_mib():
 
 def open3d_distances(queries, verts=None, tris=None, points=None) -> np.ndarray:
     """Distance from each of #Q by 3 queries to a triangle mesh (verts #V by 3, tris #T by 3;
-    Open3D's RaycastingScene, float32) or to a point set (points #P by 3: the nearest point,
-    Open3D's NearestNeighborSearch, float64). For /usr/bin/python3 with python3-open3d."""
+    Open3D's RaycastingScene, float32; triangles of no area in float32 left out) or to a point set
+    (points #P by 3: the nearest point, Open3D's NearestNeighborSearch, float64). For
+    /usr/bin/python3 with python3-open3d."""
     import open3d as o3d
 
     q = np.ascontiguousarray(queries, dtype=np.float64)
@@ -277,7 +278,14 @@ def open3d_distances(queries, verts=None, tris=None, points=None) -> np.ndarray:
         nns.knn_index()
         _, d2 = nns.knn_search(o3d.core.Tensor(q), 1)
         return np.sqrt(d2.numpy()[:, 0])
+    # Open3D 0.16's closest-point search asserts (and aborts) on a triangle that is degenerate in
+    # float32; such a triangle adds no surface, and its edges are its neighbours' in a closed mesh.
+    v = np.ascontiguousarray(verts, dtype=np.float32)
+    t = np.asarray(tris, dtype=np.int64)
+    a, b, c = (v[t[:, i]].astype(np.float64) for i in range(3))
+    area2 = np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    diag = float(np.linalg.norm(v.max(axis=0).astype(np.float64) - v.min(axis=0)))
+    t = t[area2 > 1e-12 * diag * diag]
     scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(o3d.core.Tensor(np.ascontiguousarray(verts, dtype=np.float32)),
-                        o3d.core.Tensor(np.ascontiguousarray(tris, dtype=np.uint32)))
+    scene.add_triangles(o3d.core.Tensor(v), o3d.core.Tensor(np.ascontiguousarray(t, dtype=np.uint32)))
     return scene.compute_distance(o3d.core.Tensor(q.astype(np.float32))).numpy().astype(np.float64)
