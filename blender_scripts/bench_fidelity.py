@@ -265,7 +265,7 @@ def peer(scanquad, cloud, args, log):
                poisson_s=meta["poisson"].get("seconds"), quadriflow_s=meta["info"].get("quadriflow_s"),
                cache=folder)
     if mesh is None:
-        row.update(ok=False, error=failure(meta))
+        row.update(ok=False, error=failure(meta, prefix + "_o3d.open3d.npz"))
     row.setdefault("ok", True)
     return {"mesh": mesh, "row": row}
 
@@ -282,12 +282,18 @@ def self_intersections_by(scanquad):
     return "scanquad.check_mesh" if "self_intersections" in scanquad.check_mesh(cube, quads) else "BVHTree.overlap"
 
 
-def failure(meta):
+def failure(meta, poisson_npz):
     """A short reason why the peer has no mesh: which step failed, and how."""
     step = "Poisson" if not meta["poisson"].get("ok") else "QuadriFlow"
     error = str((meta["poisson"] if step == "Poisson" else meta["info"]).get("error", "failed"))
     if "timed out" in error:
         return "%s timed out after %d s" % (step, meta["timeout"])
+    if step == "QuadriFlow" and "unchanged" in error and os.path.exists(poisson_npz):
+        topo = bench_metrics.polygon_topology(*benchmark.load_mesh(poisson_npz))
+        if not topo["manifold"] or not topo["closed"]:
+            return "QuadriFlow refused Poisson's mesh (%s, %d piece%s)" % (
+                "not manifold" if not topo["manifold"] else "not closed", topo["components"],
+                "s" * (topo["components"] > 1))
     return "%s failed: %s" % (step, error.splitlines()[0][:100])
 
 
@@ -363,7 +369,8 @@ def run(scanquad, args, log):
                 panels.append(("ScanQuad, before", before["meshes"](cloud["key"])))
             panels.append(("ScanQuad" + (", after" if before is not None else ""), meshes["scanquad"]))
             if "peer" in row:
-                panels.append(("Poisson+QuadriFlow", meshes.get("peer")))
+                panels.append(("Poisson+QuadriFlow" if meshes["peer"] is not None else
+                               "Poisson+QuadriFlow:\n" + row["peer"]["error"], meshes["peer"]))
             row["renders"] = bench_render.render_cloud(cloud, panels, args.render, log)
         rows.append(row)
     return rows, options

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import textwrap
 
 import numpy as np
 
@@ -89,7 +90,7 @@ def add_mesh(bpy, mesh, name, transform):
 
 def add_label(bpy, text, x, z, size):
     curve = bpy.data.curves.new("label", "FONT")
-    curve.body = text
+    curve.body = "\n".join(textwrap.fill(line, 40) for line in text.split("\n"))  # fits a panel
     curve.size = size
     obj = bpy.data.objects.new("label", curve)
     obj.location = (x, -2.0, z)
@@ -122,7 +123,7 @@ def compose(bpy, paths, out):
 
 def render_cloud(cloud, panels, out_dir, log):
     """PNG per view of `panels`, [(label, mesh or None)], all placed by the cloud's truth: returns
-    the paths. A missing mesh gives a panel with its label only."""
+    the paths. A missing mesh gives a panel with its label only (which should say why)."""
     import bpy
 
     os.makedirs(out_dir, exist_ok=True)
@@ -153,7 +154,7 @@ def render_cloud(cloud, panels, out_dir, log):
         files = []
         for i, (label, mesh) in enumerate(panels):
             made = add_mesh(bpy, mesh, "panel%d" % i, transform) if mesh is not None else []
-            made.append(add_label(bpy, label if mesh is not None else label + ": no mesh",
+            made.append(add_label(bpy, label,
                                   target[0] - 0.95 * half, target[2] + 0.84 * half, 0.09 * half))
             scene.render.filepath = os.path.join(out_dir, "_panel%d.png" % i)
             bpy.ops.render.render(write_still=True)
