@@ -195,6 +195,8 @@ def measure(scanquad, meshes, cloud, work, log):
     with open(out) as f:
         for row, dist in zip(rows, json.load(f)):
             row.update(dist)
+    os.remove(job)
+    os.remove(out)
     return rows
 
 
