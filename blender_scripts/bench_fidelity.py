@@ -22,7 +22,8 @@ it); it starts /usr/bin/python3 itself for the Open3D parts (Poisson, and the di
     --render DIR                  PNGs DIR/<cloud>_<view>.png: ScanQuad | Poisson+QuadriFlow
     --before OLD.json             renders: ScanQuad of OLD.json | ScanQuad now | Poisson+QuadriFlow
     --from-json RUN.json          take ScanQuad's meshes and figures from RUN.json instead of
-                                  meshing (with --render/--before: the before/after pictures)
+                                  meshing (with --render/--before: the before/after pictures);
+                                  figures of an older version of these measures are made again
     --peer-timeout 600            seconds per peer process; --rerun-peers ignores the cache;
                                   --no-peers leaves them out
     --cache DIR                   default build-bench/fidelity
@@ -43,8 +44,8 @@ Figures per mesh, distances in % of the true surface's bounding-box diagonal:
            mesh (plus its vertices) to the true surface and from 200k samples of the true surface
            to the mesh (Open3D's RaycastingScene, in /usr/bin/python3)
   mean     the mean of the two one-sided means (both are in the JSON)
-  self-x   pairs of faces that intersect and share no vertex: scanquad.check_mesh's
-           "self_intersections" when it reports one, else Blender's BVHTree.overlap
+  self-x   pairs of faces that intersect and share no vertex: scanquad.self_intersections (exact
+           tests, check_mesh's count; bench_metrics.self_intersections is the one place to change)
   genus    closed manifold meshes only (scanquad.check_mesh for quad meshes, the numpy checker of
            bench_metrics otherwise), with the components; valence 4 and quads shares; s the
            meshing call (Poisson + QuadriFlow for the peer: normals, orientation, Poisson, remesh)
@@ -85,7 +86,8 @@ KITTEN = "data/points_3/kitten.xyz"
 KITTEN_TRUTH = (1, 1)  # genus, components: the kitten's tail joins its body
 SAMPLES = 200_000  # per surface and direction
 MESH_SEED, TRUTH_SEED_OFFSET = 2, 1
-FIGURES_VERSION = 1  # cached peer figures of another version (or self-x count) are measured again
+FIGURES_VERSION = 2  # figures of another version (cached peers', --from-json's) are measured again
+SELF_X = "scanquad.self_intersections"  # version 1 counted with BVHTree.overlap
 
 
 # ------------------------------------------------------------------------------------ clouds
@@ -171,8 +173,8 @@ def measure(scanquad, meshes, cloud, work, log):
     rows = []
     for verts, corners, sizes in meshes:
         row = bench_metrics.mesh_topology(scanquad, verts, corners, sizes, log)
-        row["self_intersections"], row["self_intersections_by"] = bench_metrics.count_self_intersections(
-            verts, corners, sizes, row.pop("check", None))
+        row.update(self_intersections=bench_metrics.self_intersections(verts, corners, sizes),
+                   self_intersections_by=SELF_X, figures_version=FIGURES_VERSION)
         rows.append(row)
     if not meshes:
         return rows
@@ -258,10 +260,8 @@ def peer(scanquad, cloud, args, log):
     else:
         log("  peers: cached in %s" % os.path.relpath(folder, REPO))
     mesh = benchmark.load_mesh(npz) if meta["info"].get("ok") and os.path.exists(npz) else None
-    version = [FIGURES_VERSION, self_intersections_by(scanquad)]
-    if mesh is not None and meta.get("figures_version") != version:
+    if mesh is not None and meta.get("row", {}).get("figures_version") != FIGURES_VERSION:
         meta["row"] = measured(scanquad, mesh, cloud, args, log)
-        meta["figures_version"] = version if meta["row"]["ok"] else None
         write_json(meta_path, meta)
     row = dict(meta.get("row", {}), seconds=meta["info"].get("seconds"),
                poisson_s=meta["poisson"].get("seconds"), quadriflow_s=meta["info"].get("quadriflow_s"),
@@ -275,13 +275,6 @@ def peer(scanquad, cloud, args, log):
 def write_json(path, data):
     with open(path, "w") as f:
         json.dump(data, f, indent=1, default=str)
-
-
-def self_intersections_by(scanquad):
-    """Which count bench_metrics.count_self_intersections takes (check_mesh's once it has one)."""
-    cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=np.float64)
-    quads = np.array([[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]])
-    return "scanquad.check_mesh" if "self_intersections" in scanquad.check_mesh(cube, quads) else "BVHTree.overlap"
 
 
 def failure(meta, poisson_npz):
@@ -351,6 +344,9 @@ def run(scanquad, args, log):
                 log("  not in %s; skipped" % args.from_json)
                 continue
             row["scanquad"], meshes["scanquad"] = old["scanquad"], earlier["meshes"](cloud["key"])
+            if meshes["scanquad"] is not None and old["scanquad"].get("figures_version") != FIGURES_VERSION:
+                timing = {k: old["scanquad"][k] for k in ("seconds", "peak_mib", "native_s") if k in old["scanquad"]}
+                row["scanquad"] = dict(measured(scanquad, meshes["scanquad"], cloud, args, log), **timing)
         else:
             row["scanquad"], meshes["scanquad"] = run_scanquad(scanquad, cloud, options, args, log)
         if meshes["scanquad"] is not None and args.json:

@@ -178,9 +178,8 @@ def measure(scanquad, mesh, points, cloud, diag, log):
     run on quad meshes and must agree), self-intersections and distances."""
     verts, corners, sizes = mesh
     row = bench_metrics.mesh_topology(scanquad, verts, corners, sizes, log)
+    row["self_intersections"] = bench_metrics.self_intersections(verts, corners, sizes)
     tree = bench_metrics.bvh(verts, corners, sizes)
-    row["self_intersections"], row["self_intersections_by"] = bench_metrics.count_self_intersections(
-        verts, corners, sizes, row.pop("check", None), tree)
     d = bench_metrics.nearest_distances(tree, points, limit=DISTANCE_SAMPLES, seed=1)
     row["mean_pct"], row["max_pct"] = bench_metrics.summary(d, diag)
     row["gt_mean_pct"] = row["gt_max_pct"] = None
@@ -537,11 +536,11 @@ topology by `scanquad.check_mesh` for all-quad meshes (cross-checked by the benc
 polygon checker) and by that checker for the others; **quads** share of 4-sided faces;
 **valence 4** share of vertices with 4 edges; **comp.**/**genus** from V - E + F per component
 (closed manifold meshes only); **self-x** pairs of faces that intersect and share no vertex
-(`scanquad.check_mesh`'s count when it has one, else `BVHTree.overlap` of the mesh with
-itself); **mean d / max d** distance from the samples to the surface (`BVHTree.find_nearest`,
-at most %s random samples); **GT mean / GT max** distance from %s points sampled on the output
-surface (plus its vertices) to the surface the cloud was made from (the CGAL mesh, or the exact
-sphere/square). Distances in %% of the cloud's bounding-box diagonal.
+(`scanquad.self_intersections`, exact tests); **mean d / max d** distance from the samples to the
+surface (`BVHTree.find_nearest`, at most %s random samples); **GT mean / GT max** distance from
+%s points sampled on the output surface (plus its vertices) to the surface the cloud was made
+from (the CGAL mesh, or the exact sphere/square). Distances in %% of the cloud's bounding-box
+diagonal.
 
 %s
 Time against points (log-log; the floor is native/bench/benchmark.cpp's single-thread
