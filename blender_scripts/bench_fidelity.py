@@ -258,7 +258,7 @@ def peer(scanquad, cloud, args, log):
                 "timed_out": "timed out" in str(info.get("error", ""))}
         write_json(meta_path, meta)
     else:
-        log("  peers: cached in %s" % os.path.relpath(folder, REPO))
+        log("  peers: cached in %s" % folder)
     mesh = benchmark.load_mesh(npz) if meta["info"].get("ok") and os.path.exists(npz) else None
     if mesh is not None and meta.get("row", {}).get("figures_version") != FIGURES_VERSION:
         meta["row"] = measured(scanquad, mesh, cloud, args, log)
