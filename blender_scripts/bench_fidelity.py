@@ -408,11 +408,17 @@ def load_run(path):
 
 # ---------------------------------------------------------------------------------- reporting
 
-def genus_text(row, truth, with_truth):
+def topology_text(row):
+    """"2" (genus), "0, 3 pieces" (genus and components), or why there is no genus."""
     if not row.get("closed") or not row.get("manifold"):
-        return "**open**" if not row.get("closed") else "**not manifold**"
-    found = str(row["genus"]) + ("" if row["components"] == 1 else ", %d pieces" % row["components"])
-    true = str(truth["genus"]) + ("" if truth["components"] == 1 else ", %d pieces" % truth["components"])
+        return "open" if not row.get("closed") else "not manifold"
+    return str(row["genus"]) + ("" if row["components"] == 1 else ", %d pieces" % row["components"])
+
+
+def genus_text(row, truth, with_truth):
+    found, true = topology_text(row), topology_text(dict(truth, closed=True, manifold=True))
+    if found in ("open", "not manifold"):
+        return "**%s**" % found
     wrong = found != true
     text = "%s (%s)" % (found, ("true " if wrong else "") + true) if with_truth or wrong else found
     return "**%s**" % text if wrong else text
@@ -497,6 +503,8 @@ def compare(rows, old_path):
         parts = []
         for key, _, spec in COMPARED:
             a, b = o.get(key), n.get(key)
+            if key == "genus":
+                a, b = topology_text(o), topology_text(n)
             if spec is None or a is None or b is None:
                 parts.append("%s -> %s" % (a, b))
                 continue
