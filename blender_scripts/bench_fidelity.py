@@ -2,8 +2,8 @@
 
 Meshes a set of clouds with ScanQuad (the quality preset by default) and with Open3D Poisson +
 Blender QuadriFlow at the same target face count, and measures each mesh against the surface the
-cloud was sampled from. Run it in Blender (QuadriFlow, BVH self-intersections and the renders need
-it); it starts /usr/bin/python3 itself for the Open3D parts (Poisson, and the distances):
+cloud was sampled from. Run it in Blender (QuadriFlow and the renders need it); it starts
+/usr/bin/python3 itself for the Open3D parts (Poisson, and the distances):
 
     blender -b --factory-startup --python-exit-code 1 -P blender_scripts/bench_fidelity.py -- [options]
 
@@ -50,7 +50,7 @@ Figures per mesh, distances in % of the true surface's bounding-box diagonal:
            bench_metrics otherwise), with the components; valence 4 and quads shares; s the
            meshing call (Poisson + QuadriFlow for the peer: normals, orientation, Poisson, remesh)
 
-Distances can also be computed alone, as the main process does:
+The distance worker the main process starts (its job file holds the truth and the meshes):
     /usr/bin/python3 blender_scripts/bench_fidelity.py distances JOB.npz OUT.json
 """
 
