@@ -47,10 +47,11 @@ PRESETS = {
         "project_subdivision": True,
         "fill_size_weight": 0.5,
         "reduce_singularities": True,
-        "untangle": True,
+        "untangle": False,
         "repair_corners": True,
-        "unfold_pleats": True,
+        "unfold_pleats": False,
         "reconnect_bad_quads": True,
+        "surface_adjacency": True,
     },
     # The same optimisation at the full face count, without subdivision: closest to the scan.
     "detail": {
@@ -61,10 +62,11 @@ PRESETS = {
         "subdivision_levels": 0,
         "fill_size_weight": 0.5,
         "reduce_singularities": True,
-        "untangle": True,
+        "untangle": False,
         "repair_corners": True,
-        "unfold_pleats": True,
+        "unfold_pleats": False,
         "reconnect_bad_quads": True,
+        "surface_adjacency": True,
     },
 }
 

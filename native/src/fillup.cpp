@@ -346,7 +346,8 @@ private:
                 }
                 next_bridge_search_ = stats_.quads_added + 1 + open_ / 64;
             }
-            if (indexed_faces_ && level < kAnything && meets_faces(triple_quad(e.h))) continue;  // queued again when its edges change
+            // Along the surface, a quad may not meet a face (issue 23); queued again when its edges change.
+            if (options_.adjacency && level < kAnything && meets_faces(triple_quad(e.h))) continue;
             if (unsupported) ++stats_.unsupported;
             ++closures;
             const int32_t l = close_triple(e.h);

@@ -309,6 +309,7 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         so.oriented = &oriented_once();
         so.reference_neighbors = uo.reference_neighbors;
         so.target_faces = final_base_faces;
+        so.no_new_intersections = options.surface_adjacency;
         // Not when keeping the flow: the operations it allows cut across it (bent tube: 83% -> 75% aligned).
         if (options.subdivision_levels > 0 && !keep_flow) so.corner_floor = kCornerFloor;
         const SingularityStats s = reduce_singularities(mesh, *surface, bounds, so, &progress);
@@ -329,16 +330,15 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         clock.begin("untangle");
         const std::vector<Vec3> before = mesh.vertices;
         untangle_mesh();
-        revert_new_intersections(mesh, before);
+        if (options.surface_adjacency) revert_new_intersections(mesh, before);
         clock.end();
     }
     if (options.smooth_iterations > 0) {
         clock.begin("smoothing");
         SmoothingOptions so;
         so.iterations = options.smooth_iterations;
-        const std::vector<Vec3> before = mesh.vertices;
+        so.own_sheet = so.no_new_intersections = options.surface_adjacency;
         report.smoothing_reverted = smooth_constrained(mesh, *surface, bounds, so, &progress).reverted;
-        revert_new_intersections(mesh, before);
         clock.end();
     }
     if (options.subdivision_levels > 0) {
@@ -351,7 +351,7 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
             const std::vector<Vec3> limit = mesh.vertices;
             if (options.project_subdivision) {
                 for (int round = 0; round < 3; ++round)  // MLS projection converges in a few steps
-                    report.subdivision_reverted += project_onto_samples(mesh, *surface, 1.0, &progress).reverted;
+                    report.subdivision_reverted += project_onto_samples(mesh, *surface, 1.0, &progress, options.surface_adjacency).reverted;
                 // Catmull-Clark and the projection fold some refined faces again (bunny: the share of
                 // inward quads 5.2% -> 5.0% with this second pass); untangled before the relaxation.
                 if (options.untangle) untangle_mesh();
@@ -360,10 +360,11 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
                 if (options.smooth_iterations > 0) {
                     SmoothingOptions so;
                     so.iterations = options.smooth_iterations;
+                    so.own_sheet = so.no_new_intersections = options.surface_adjacency;
                     report.smoothing_reverted +=
                         smooth_constrained(mesh, *surface, std::vector<Box3>(mesh.vertices.size()), so, &progress).reverted;
                 }
-                revert_new_intersections(mesh, limit);
+                if (options.surface_adjacency) revert_new_intersections(mesh, limit);
             }
         }
         clock.end();
@@ -375,7 +376,7 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         const std::vector<Vec3> before = mesh.vertices;
         const CornerRepairStats c = repair_corners(
             mesh, *surface, reference_normals(mesh, o.points, o.normals, uo.reference_neighbors), CornerRepairOptions(), &progress);
-        revert_new_intersections(mesh, before);
+        if (options.surface_adjacency) revert_new_intersections(mesh, before);
         report.corners_bad_before = c.bad_before;
         report.corners_bad_after = c.bad_after;
         clock.end();
@@ -391,7 +392,7 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
             if (count_bad_quads(mesh) > 0)
                 unfold_pleats(mesh, *surface, oriented_once(), uo, steep, max_mean, options.repair_corners, report,
                               progress);
-        revert_new_intersections(mesh, before);
+        if (options.surface_adjacency) revert_new_intersections(mesh, before);
         clock.end();
     }
     // Last, what moving vertices left: bad quads whose connectivity forces them (reconnect.h). Clean
@@ -408,6 +409,7 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         }
         ReconnectOptions ro;
         ro.reference_neighbors = uo.reference_neighbors;
+        ro.no_new_intersections = options.surface_adjacency;
         const ReconnectStats r = reconnect_bad_quads(mesh, *surface, oriented_once(), ro, &progress);
         report.reconnected_edges = r.kept;
         if (r.reverted)

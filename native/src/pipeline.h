@@ -41,8 +41,11 @@ struct Options {
     double fill_weight_data = 0.0; //!< weight of the fill-up's data term (0: the paper's objective)
     //! On-surface adjacency (issue 23, surface_graph.h): the kd-tree splits nodes by piece of
     //! surface, and the tiles, the interconnection (a forest) and the fill-up join vertices only
-    //! where the samples show them adjacent. Built on an even subsample of at most
-    //! kSurfaceSamples points; the optimisation stages use them all.
+    //! where the samples show them adjacent; the tiles go where the shape bends (curvature
+    //! weights), no finer base is simplified back, and every later stage that moves or reconnects
+    //! vertices may not add a self-intersection, and projects onto the sheet on the vertex's own
+    //! side. Built on an even subsample of at most kSurfaceSamples points; the optimisation
+    //! stages use them all. Off, the pipeline is the paper's and the earlier stages' exactly.
     bool surface_adjacency = false;
     bool fill_bridges = false;     //!< bridge quads (handles) in the fill-up; set per piece by "auto"
     int64_t fill_max_merges = -1;  //!< handles the fill-up may add at most (-1: any); set per piece by "auto"

@@ -109,7 +109,7 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
     stats.bad_before = stats.bad_after = count_bad_quads(mesh);
     if (stats.bad_before == 0 || mesh.quads.size() <= 6 || oriented.points.empty()) return stats;
     const MeshCheck check_before = check_mesh(mesh);
-    int64_t intersections = count_self_intersections(mesh).count;
+    int64_t intersections = options.no_new_intersections ? count_self_intersections(mesh).count : 0;
     References refs(oriented, options.reference_neighbors);
     std::vector<Vec3> reference = refs.all(mesh, refs.sign);
     int64_t folded = stats.folded = count_folded(mesh, reference);
@@ -174,7 +174,7 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
                 const int64_t now_folded = count_folded(t.mesh, r);
                 if (now_folded > folded || !same_topology(check_before, check_mesh(t.mesh))) continue;
                 // No more self-intersections (issue 23: refused as folds are).
-                const int64_t crossings = count_self_intersections(t.mesh).count;
+                const int64_t crossings = options.no_new_intersections ? count_self_intersections(t.mesh).count : 0;
                 if (crossings > intersections) continue;
                 double change = 0.0;
                 if (bounded) {

@@ -28,6 +28,8 @@ struct ReconnectOptions {
     //! regular vertices for little (the hippo at 500 faces, quality preset: 23% folded; its 4 bad
     //! quads went to 0, its valence-4 vertices from 92.0% to 88.8%).
     double max_folded_share = 0.15;
+    //! Refuse a rotation that adds a self-intersection (issue 23; Options::surface_adjacency).
+    bool no_new_intersections = false;
 };
 
 struct ReconnectStats {

@@ -226,12 +226,14 @@ private:
     // Whether more of an operation's new quads meet a face they share no vertex with than did
     // before (issue 23: an operation may not make the surface intersect itself more).
     bool meets_other_faces(const std::vector<Quad>& quads, int meeting_before) const {
+        if (!options_.no_new_intersections) return false;
         int meeting = 0;
         for (const Quad& q : quads)
             if (faces_.meets(q) && ++meeting > meeting_before) return true;
         return false;
     }
     int count_meeting(const std::vector<Quad>& quads) const {
+        if (!options_.no_new_intersections) return 0;
         int meeting = 0;
         for (const Quad& q : quads) meeting += faces_.meets(q);
         return meeting;

@@ -55,6 +55,9 @@ struct SingularityOptions {
     //! the call.
     const OrientedSamples* oriented = nullptr;
     int reference_neighbors = 8;
+    //! Refuse an operation when more of its new quads meet other faces than its old ones did
+    //! (issue 23; the construction along the surface, Options::surface_adjacency).
+    bool no_new_intersections = false;
 };
 
 struct SingularityStats {

@@ -1,5 +1,7 @@
 #include "smoothing.h"
 
+#include "self_intersection.h"
+
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -335,7 +337,7 @@ SmoothingStats smooth_constrained(Mesh& mesh, const SampleSurface& surface, cons
             for (size_t i = 0; i < nv; ++i) {
                 const double s = (t.all || poor[i]) ? t.scale : 0.0;
                 Vec3 projected;
-                surface.project(v[i] + s * shift[i], projected, nullptr, &side[i]);
+                surface.project(v[i] + s * shift[i], projected, nullptr, options.own_sheet ? &side[i] : nullptr);
                 if (i < bounds.size() && !bounds[i].isEmpty())
                     projected = projected.cwiseMax(bounds[i].min()).cwiseMin(bounds[i].max());
                 target[i] = projected.allFinite() ? projected : v[i];
@@ -360,6 +362,9 @@ SmoothingStats smooth_constrained(Mesh& mesh, const SampleSurface& surface, cons
         }
         ++stats.rounds;
     }
+    // No pair of faces intersects that did not before (issue 23): their vertices go back first, so
+    // the distance check below judges the rounds as kept.
+    if (stats.rounds > 0 && options.no_new_intersections) revert_new_intersections(mesh, original.vertices);
     if (stats.rounds > 0 && surface_distance(check, mesh).mean > surface_distance(check, original).mean) {
         mesh = original;
         stats.rounds = 0;

@@ -80,6 +80,8 @@ Vec3 quad_normal(const std::vector<Vec3>& vertices, const Quad& q);
 struct SmoothingOptions {
     int iterations = 0;      //!< rounds of relaxation
     double step = 0.5;       //!< fraction of the way to the neighbours' centroid each round
+    bool own_sheet = false;  //!< project onto the sheet on the vertex's own side (SampleSurface::project)
+    bool no_new_intersections = false;  //!< see smooth_constrained
 };
 
 struct SmoothingStats {
@@ -97,9 +99,10 @@ struct SmoothingStats {
 //! mean distance to the surface (see surface_distance) does not grow; otherwise it is retried
 //! with only the vertices of poorly shaped faces relaxed, then half as far, then with the
 //! projection alone; if none keeps the distance, smoothing stops. The rounds are judged on fixed
-//! candidate faces; at the end the result is checked with surface_distance (on every sample, or
-//! an even 200k of them) and undone if it is farther. So smoothing never increases the mean
-//! distance. Topology is unchanged; deterministic.
+//! candidate faces; at the end, with no_new_intersections, the vertices of faces that intersect
+//! where they did not go back (revert_new_intersections); then the result is checked with surface_distance (on every sample,
+//! or an even 200k of them) and undone if it is farther. So smoothing never increases the mean
+//! distance (nor, with no_new_intersections, adds a self-intersection). Topology is unchanged; deterministic.
 SmoothingStats smooth_constrained(Mesh& mesh, const SampleSurface& surface, const std::vector<Box3>& bounds,
                                   const SmoothingOptions& options, Progress* progress = nullptr);
 

@@ -90,7 +90,8 @@ bool subdivide_catmull_clark(const Mesh& base, int levels, Mesh& out) {
     return true;
 }
 
-ProjectionStats project_onto_samples(Mesh& mesh, const SampleSurface& surface, double max_move, Progress* progress) {
+ProjectionStats project_onto_samples(Mesh& mesh, const SampleSurface& surface, double max_move, Progress* progress,
+                                     bool own_sheet) {
     ProjectionStats stats;
     const size_t nv = mesh.vertices.size();
     std::vector<double> edge_sum(nv, 0.0);
@@ -114,7 +115,7 @@ ProjectionStats project_onto_samples(Mesh& mesh, const SampleSurface& surface, d
     std::vector<Vec3> target = mesh.vertices;
     for (size_t v = 0; v < nv; ++v) {
         Vec3 p;
-        if (!surface.project(mesh.vertices[v], p, nullptr, &side[v]) || !p.allFinite()) continue;
+        if (!surface.project(mesh.vertices[v], p, nullptr, own_sheet ? &side[v] : nullptr) || !p.allFinite()) continue;
         const double limit = max_move * edge_sum[v] / double(std::max(1, edge_count[v]));
         Vec3 d = p - mesh.vertices[v];
         const double len = d.norm();

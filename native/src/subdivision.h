@@ -21,8 +21,9 @@ struct ProjectionStats {
 
 //! Moves every vertex onto `surface` (local fit of its nearest samples), by at most `max_move`
 //! times the mean length of its edges; a move that would fold or pinch a face is retried at half,
-//! a quarter and an eighth of its length, then undone.
+//! a quarter and an eighth of its length, then undone. own_sheet: onto the sheet on the vertex's
+//! own side (its faces' normals; SampleSurface::project), so a thin part's two sheets stay apart.
 ProjectionStats project_onto_samples(Mesh& mesh, const SampleSurface& surface, double max_move = 0.5,
-                                     Progress* progress = nullptr);
+                                     Progress* progress = nullptr, bool own_sheet = false);
 
 }  // namespace scanquad

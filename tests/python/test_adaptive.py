@@ -242,7 +242,9 @@ def test_adaptive_regular_trades_flow_for_regular_vertices():
     a corner floor before subdivision, as "axis" does. Measured with the quality preset on the bent
     tube: 84% of the edges aligned with "adaptive", 54% with "adaptive_regular", 35% with "axis"."""
     cloud = bent_tube(30000) @ OBLIQUE.T
-    runs = {align: scanquad.quad_mesh(cloud, **dict(scanquad.PRESETS["quality"], align=align))
+    # The margin of extra tiles is the rule tested: the quality preset's construction along the
+    # surface builds none (collapsing a finer base undoes where it put the vertices).
+    runs = {align: scanquad.quad_mesh(cloud, **dict(scanquad.PRESETS["quality"], align=align, surface_adjacency=False))
             for align in ("axis", "adaptive", "adaptive_regular")}
     for m in runs.values():
         assert_guarantees(m)

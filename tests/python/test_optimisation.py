@@ -32,7 +32,11 @@ import topology_clouds  # noqa: E402
 # preset's options in axis mode, its alignment until it took "adaptive_regular" (docs/benchmarks.md,
 # "Mesh optimisation", "The quality preset's alignment"); they keep that alignment so each still
 # meets the case it was written for (the folds, doublets and bad quads it counts).
-QUALITY_AXIS = dict(scanquad.PRESETS["quality"], align="axis")
+# They run on the presets' construction before it went along the surface (surface_adjacency off,
+# untangle and unfold_pleats on): the construction along the surface no longer makes those cases.
+BEFORE = {name: dict(scanquad.PRESETS[name], surface_adjacency=False, untangle=True, unfold_pleats=True)
+          for name in ("quality", "detail")}
+QUALITY_AXIS = dict(BEFORE["quality"], align="axis")
 
 
 def _bunny():
@@ -171,12 +175,14 @@ def test_singularity_reduction_meets_target_faces_exactly(clouds, cloud, target)
 
 def test_quality_preset_makes_most_bunny_vertices_regular(clouds):
     # Before a subdivision the reduction may leave poor base corners (the refinement repairs
-    # most): 92.3% of the vertices had valence 4 with no new bad base corner allowed, 95.0% now.
+    # most): 92.3% of the vertices had valence 4 with no new bad base corner allowed, 95.0% then.
+    # Since the reduction may not add self-intersections and the base is built along the surface,
+    # 91.1% at 2000 faces (93.1% at 8000), with 36 intersecting face pairs where there were 58.
     pts = clouds["bunny"]
     m = scanquad.quad_mesh(pts, target_faces=2000, **dict(scanquad.PRESETS["quality"], topology="sphere"))
     assert_guarantees(m)
     assert len(m.quads) == 2000
-    assert scanquad.check_mesh(m.vertices, m.quads)["valence4_share"] >= 0.94
+    assert scanquad.check_mesh(m.vertices, m.quads)["valence4_share"] >= 0.91
     assert api.mesh_quality(pts, m.vertices, m.quads)["bad_corner_share"] < 0.02
 
 
@@ -209,8 +215,13 @@ def test_presets():
     assert scanquad.PRESETS["quality"]["smooth_iterations"] > 0
     assert scanquad.PRESETS["quality"]["subdivision_levels"] == 1
     assert scanquad.PRESETS["detail"]["subdivision_levels"] == 0
-    assert scanquad.PRESETS["detail"]["untangle"] is True
-    assert scanquad.PRESETS["quality"]["untangle"] is True
+    # The construction along the surface leaves no fold for untangle and unfold_pleats to open
+    # (docs/benchmarks.md, "Fidelity against the peers": either on or off, the same figures).
+    for name in ("quality", "detail"):
+        assert scanquad.PRESETS[name]["surface_adjacency"] is True
+        assert scanquad.PRESETS[name]["untangle"] is False
+        assert scanquad.PRESETS[name]["unfold_pleats"] is False
+    assert scanquad.PRESETS["raw"].get("surface_adjacency", False) is False
     assert scanquad.PRESETS["raw"]["untangle"] is False
     assert scanquad.PRESETS["quality"]["repair_corners"] is True
     assert scanquad.PRESETS["detail"]["repair_corners"] is True
@@ -280,7 +291,7 @@ def _meshed_torus(seed, faces, preset="quality"):
     """A clean torus cloud meshed with a preset in axis mode (see QUALITY_AXIS), checked against
     the SPEC guarantees."""
     pts = topology_clouds.SYNTHETIC["torus"](seed=seed)[0]
-    m = scanquad.quad_mesh(pts, target_faces=faces, **dict(scanquad.PRESETS[preset], align="axis"))
+    m = scanquad.quad_mesh(pts, target_faces=faces, **dict(BEFORE[preset], align="axis"))
     c = scanquad.check_mesh(m.vertices, m.quads)
     assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
     assert c["genus"] == 1 and len(m.quads) == faces
@@ -313,7 +324,7 @@ def test_the_reduction_leaves_no_vertex_of_valence_two(preset, seed, faces):
     # The retiling and the collapses after it are deterministic, whatever the thread count.
     for threads in (1, 2):
         again = scanquad.quad_mesh(pts, target_faces=faces, threads=threads,
-                                   **dict(scanquad.PRESETS[preset], align="axis"))
+                                   **dict(BEFORE[preset], align="axis"))
         assert np.array_equal(m.quads, again.quads) and np.array_equal(m.vertices, again.vertices)
 
 
@@ -405,7 +416,7 @@ def test_unfold_pleats_opens_pleats_with_no_folded_quad_and_untangles_what_it_le
     # with the folds untangled again has none of either. With the unfolding off (checked below)
     # they keep the same 2 and 1 bad quads. The reconnection, which would mend them too, is off.
     pts = topology_clouds.SYNTHETIC[name](seed=seed)[0]
-    quality = dict(scanquad.PRESETS["quality"], reconnect_bad_quads=False)
+    quality = dict(BEFORE["quality"], reconnect_bad_quads=False)
     m = scanquad.quad_mesh(pts, target_faces=faces, **quality)
     c = scanquad.check_mesh(m.vertices, m.quads)
     assert all(c[k] for k in ("quads_only", "watertight", "manifold", "oriented", "outward")), c
@@ -426,7 +437,7 @@ def test_unfold_pleats_both_passes_on_a_real_scan_keep_every_guarantee():
     # 56 with it, mean distance +4.5%). The reconnection, which changes the quads, is off.
     import bench_quality
     pts = bench_quality.load_clouds(["armadillo"], None)["armadillo"]
-    detail = dict(scanquad.PRESETS["detail"], reconnect_bad_quads=False)
+    detail = dict(BEFORE["detail"], reconnect_bad_quads=False)
     plain = scanquad.quad_mesh(pts, target_faces=2000, **dict(detail, unfold_pleats=False))
     m = scanquad.quad_mesh(pts, target_faces=2000, **detail)
     assert_guarantees(m)
@@ -454,7 +465,7 @@ def test_reconnect_mends_the_bad_quads_the_other_stages_leave_on_clean_clouds(na
     pts = topology_clouds.SYNTHETIC[name](seed=seed)[0]
     runs = {}
     for flag in (False, True):
-        m = scanquad.quad_mesh(pts, target_faces=faces, **dict(scanquad.PRESETS["quality"], reconnect_bad_quads=flag))
+        m = scanquad.quad_mesh(pts, target_faces=faces, **dict(BEFORE["quality"], reconnect_bad_quads=flag))
         c = scanquad.check_mesh(m.vertices, m.quads)
         assert all(c[k] for k in ("quads_only", "all_vertices_used", "finite", "watertight", "manifold", "oriented",
                                   "outward")), c
@@ -468,7 +479,7 @@ def test_reconnect_mends_the_bad_quads_the_other_stages_leave_on_clean_clouds(na
     opt = m.report["optimisation"]
     assert opt["reconnected_edges"] >= 1 and opt["corners_bad_after"] == 0 and "reconnect" in m.report["seconds"]
     assert plain.report["optimisation"]["reconnected_edges"] == 0 and "reconnect" not in plain.report["seconds"]
-    again = scanquad.quad_mesh(pts, target_faces=faces, threads=1, **scanquad.PRESETS["quality"])
+    again = scanquad.quad_mesh(pts, target_faces=faces, threads=1, **BEFORE["quality"])
     assert np.array_equal(again.quads, m.quads) and np.array_equal(again.vertices, m.vertices)
 
 
@@ -477,8 +488,8 @@ def test_reconnect_on_a_real_scan_keeps_every_guarantee():
     # 2 with it (4 rotations kept), valence 4 68.2% and 68.3%, mean distance 1.452 and 1.449
     # (thousandths of the diagonal).
     pts = _bunny()
-    plain = scanquad.quad_mesh(pts, target_faces=2000, **dict(scanquad.PRESETS["detail"], reconnect_bad_quads=False))
-    m = scanquad.quad_mesh(pts, target_faces=2000, **scanquad.PRESETS["detail"])
+    plain = scanquad.quad_mesh(pts, target_faces=2000, **dict(BEFORE["detail"], reconnect_bad_quads=False))
+    m = scanquad.quad_mesh(pts, target_faces=2000, **BEFORE["detail"])
     assert_guarantees(m)
     assert len(m.quads) == 2000 and m.report["optimisation"]["reconnected_edges"] >= 1
     before = api.mesh_quality(pts, plain.vertices, plain.quads, folds=True)
@@ -490,7 +501,7 @@ def test_reconnect_on_a_real_scan_keeps_every_guarantee():
     regular = lambda mesh: scanquad.check_mesh(mesh.vertices, mesh.quads)["valence4_share"] * len(mesh.vertices)  # noqa: E731
     assert regular(m) >= regular(plain) - 4 * m.report["optimisation"]["reconnected_edges"]
     for threads in (1, 2):  # deterministic, whatever the thread count
-        again = scanquad.quad_mesh(pts, target_faces=2000, threads=threads, **scanquad.PRESETS["detail"])
+        again = scanquad.quad_mesh(pts, target_faces=2000, threads=threads, **BEFORE["detail"])
         assert np.array_equal(again.quads, m.quads) and np.array_equal(again.vertices, m.vertices)
 
 
@@ -509,6 +520,12 @@ def test_quality_preset_leaves_no_bad_corner_on_clean_clouds(name):
     m = scanquad.quad_mesh(pts, target_faces=3000, **scanquad.PRESETS["quality"])
     assert api.mesh_quality(pts, m.vertices, m.quads)["bad_corner_share"] == 0
     assert api.mesh_quality(pts, m.vertices, m.quads)["reflex_share"] == 0
+    # No self-intersection (issue 23), but for the mug's, which the fill-up still makes where the
+    # handle meets the cup (10 pairs of faces): that one is a known defect, not an accepted result.
+    count = scanquad.check_mesh(m.vertices, m.quads)["self_intersections"]
+    if name == "mug" and count > 0:
+        pytest.xfail("the mug's handle: %d intersecting face pairs (issue 23 open)" % count)
+    assert count == 0
 
 
 def test_quality_reduction_collapses_folded_quads_on_a_torus():
