@@ -49,10 +49,11 @@ PRESETS = {
         "project_subdivision": True,
         "fill_size_weight": 0.5,
         "reduce_singularities": True,
-        "untangle": True,
+        "untangle": False,
         "repair_corners": True,
-        "unfold_pleats": True,
+        "unfold_pleats": False,
         "reconnect_bad_quads": True,
+        "surface_adjacency": True,
     },
     # The same optimisation at the full face count, without subdivision: closest to the scan.
     "detail": {
@@ -63,10 +64,11 @@ PRESETS = {
         "subdivision_levels": 0,
         "fill_size_weight": 0.5,
         "reduce_singularities": True,
-        "untangle": True,
+        "untangle": False,
         "repair_corners": True,
-        "unfold_pleats": True,
+        "unfold_pleats": False,
         "reconnect_bad_quads": True,
+        "surface_adjacency": True,
     },
 }
 
