@@ -150,12 +150,14 @@ struct Grid {
 
     int64_t cells() const { return dims[0] * dims[1] * dims[2]; }
     int64_t index(int64_t x, int64_t y, int64_t z) const { return (z * dims[1] + y) * dims[0] + x; }
+    //! A cell coordinate in [0, n - 1]; NaN (a far or non-finite reach) goes to 0.
+    static int64_t clamped(double c, int64_t n) { return !(c > 0.0) ? 0 : c >= double(n - 1) ? n - 1 : int64_t(c); }
     //! The cells of the box [p - r, p + r], clamped to the grid, as inclusive ranges per axis.
     void range(const Vec3& p, double r, int64_t lo[3], int64_t hi[3]) const {
         for (int a = 0; a < 3; ++a) {
             const double l = std::floor((p[a] - r - origin[a]) * inverse), h = std::floor((p[a] + r - origin[a]) * inverse);
-            lo[a] = int64_t(std::clamp(l, 0.0, double(dims[a] - 1)));
-            hi[a] = int64_t(std::clamp(h, 0.0, double(dims[a] - 1)));
+            lo[a] = clamped(l, dims[a]);
+            hi[a] = clamped(h, dims[a]);
         }
     }
     //! Squared distance from p to the cell (x, y, z).
