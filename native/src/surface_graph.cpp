@@ -2,6 +2,7 @@
 
 #include "knn.h"
 #include "parallel.h"
+#include "union_find.h"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -23,6 +24,89 @@ SampleGraph from_pairs(size_t n, std::vector<std::pair<int32_t, int32_t>>& pairs
     g.targets.resize(pairs.size());
     for (size_t e = 0; e < pairs.size(); ++e) g.targets[e] = pairs[e].second;
     return g;
+}
+
+// A graph piece of at most this many samples is searched whole for its nearest outsider (so a
+// cluster of duplicated points finds one); larger ones through their kLinkSearch nearest each,
+// or exactly once at most kExactPieces pieces are left.
+constexpr size_t kWholeSearch = 256;
+constexpr int kLinkSearch = 32;
+constexpr int kLinkRounds = 32;
+constexpr size_t kExactPieces = 16;  // at most this many pieces: each searched exactly
+
+// Links the pieces of the graph (edges in `pairs`, both directions) that the k nearest leave
+// apart: each piece but the largest to its nearest sample outside it, round after round until one
+// piece is left or no piece finds an outsider. The surface a piece of the cloud samples is one:
+// a cluster of repeated points, or a part thinner than k samples across, must not become a
+// separate closed mesh.
+void link_pieces(const std::vector<Vec3f>& points, const NearestNeighbors& index, int k,
+                 std::vector<std::pair<int32_t, int32_t>>& pairs) {
+    const size_t n = points.size();
+    for (int round = 0; round < kLinkRounds; ++round) {
+        UnionFind<int32_t> uf(n);
+        for (const auto& [i, j] : pairs) uf.unite(i, j);
+        std::vector<int32_t> root(n);
+        std::vector<size_t> size(n, 0);
+        for (size_t i = 0; i < n; ++i) ++size[size_t(root[i] = uf.find(int32_t(i)))];
+        int32_t largest = 0;
+        size_t pieces = 0;
+        for (size_t i = 0; i < n; ++i)
+            if (size[i] > 0) {
+                ++pieces;
+                if (size[i] > size[size_t(largest)]) largest = int32_t(i);
+            }
+        if (pieces <= 1) return;
+        std::vector<std::vector<int32_t>> members(n);
+        for (size_t i = 0; i < n; ++i)
+            if (root[i] != largest) members[size_t(root[i])].push_back(int32_t(i));
+        bool linked = false;
+        std::vector<uint32_t> idx;
+        std::vector<double> d2;
+        for (size_t r = 0; r < n; ++r) {
+            const std::vector<int32_t>& piece = members[r];
+            if (piece.empty()) continue;
+            double best = HUGE_VAL;
+            int32_t from = -1, to = -1;
+            if (pieces <= kExactPieces && piece.size() > kWholeSearch) {
+                // Few pieces left: the nearest outsider exactly, over an index of the others.
+                std::vector<Vec3f> others;
+                std::vector<int32_t> id;
+                for (size_t i = 0; i < n; ++i)
+                    if (root[i] != int32_t(r)) {
+                        others.push_back(points[i]);
+                        id.push_back(int32_t(i));
+                    }
+                const NearestNeighbors outside(others);
+                for (int32_t p : piece) {
+                    outside.knn(points[size_t(p)].cast<double>(), 1, idx, d2);
+                    if (!idx.empty() && d2[0] < best) {
+                        best = d2[0];
+                        from = p;
+                        to = id[idx[0]];
+                    }
+                }
+            } else {
+                const int search = piece.size() <= kWholeSearch ? int(std::min(n, piece.size() + size_t(k))) : kLinkSearch;
+                for (int32_t p : piece) {
+                    index.knn(points[size_t(p)].cast<double>(), search, idx, d2);
+                    for (size_t m = 0; m < idx.size(); ++m)
+                        if (root[idx[m]] != int32_t(r)) {
+                            if (d2[m] < best) {
+                                best = d2[m];
+                                from = p;
+                                to = int32_t(idx[m]);
+                            }
+                            break;  // the nearest outsider of p
+                        }
+                }
+            }
+            if (from < 0) continue;
+            pairs.emplace_back(from, to);
+            pairs.emplace_back(to, from);
+            linked = true;
+        }
+        if (!linked) return;
+    }
 }
 
 }  // namespace
@@ -63,6 +147,7 @@ SampleGraph sample_graph(const std::vector<Vec3f>& points, const SampleGraphOpti
             pairs.emplace_back(j, int32_t(i));
         }
     std::vector<int32_t>().swap(nearest);
+    if (options.link_pieces) link_pieces(points, index, k, pairs);
     return from_pairs(n, pairs);
 }
 

@@ -19,6 +19,7 @@ namespace scanquad {
 struct SampleGraphOptions {
     int neighbors = 8;  //!< k: each sample is linked to its k nearest (and they to it)
     int threads = 1;    //!< worker threads (0: hardware concurrency); the graph does not depend on it
+    bool link_pieces = true;  //!< link the pieces the k nearest leave apart (sample_graph)
 };
 
 //! A symmetric graph over #P points in compressed rows: the neighbours of point i are
@@ -32,7 +33,9 @@ struct SampleGraph {
 };
 
 //! The symmetric k-nearest-neighbour graph of the #P `points` (i and j linked when either is among
-//! the other's k nearest). Deterministic for any thread count.
+//! the other's k nearest), with link_pieces its pieces linked into one where a sample outside each is found (each
+//! piece but the largest to its nearest outsider): the cloud's pieces are told apart before
+//! (topology "auto"), not here. Deterministic for any thread count.
 SampleGraph sample_graph(const std::vector<Vec3f>& points, const SampleGraphOptions& options = {});
 
 //! Sampling weights for a tree of `tiles` tiles over the #P `points` (issue 23: with a fixed face

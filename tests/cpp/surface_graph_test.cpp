@@ -14,6 +14,7 @@
 #include "self_intersection.h"
 #include "smoothing.h"
 #include "tiles.h"
+#include "union_find.h"
 
 #include <gtest/gtest.h>
 
@@ -63,6 +64,36 @@ TEST(SampleGraph, IsSymmetricSortedAndTheSameForAnyThreadCount) {
     EXPECT_EQ(a.targets, b.targets);
 }
 
+TEST(SampleGraph, LinksThePiecesTheNearestLeaveApart) {
+    // Every point of a sphere repeated 20 times: the 8 nearest of each are its own copies.
+    std::vector<Vec3f> pts;
+    for (const Vec3& p : sphere(300))
+        for (int c = 0; c < 20; ++c) pts.push_back(p.cast<float>());
+    const auto pieces = [](const SampleGraph& g) {
+        UnionFind<int32_t> uf(g.size());
+        for (size_t i = 0; i < g.size(); ++i)
+            for (const int32_t* t = g.begin(i); t != g.end(i); ++t) uf.unite(int32_t(i), *t);
+        std::set<int32_t> roots;
+        for (size_t i = 0; i < g.size(); ++i) roots.insert(uf.find(int32_t(i)));
+        return roots.size();
+    };
+    SampleGraphOptions apart;
+    apart.link_pieces = false;
+    EXPECT_EQ(pieces(sample_graph(pts, apart)), 300u);
+    const SampleGraph g = sample_graph(pts);
+    EXPECT_EQ(pieces(g), 1u);
+    EXPECT_TRUE(symmetric(g));
+    // Two sheets far apart stay linked by a single pair of edges.
+    const std::vector<Vec3f> sheets = to_float(two_sheets(1000, 0.5));
+    const SampleGraph h = sample_graph(sheets);
+    EXPECT_EQ(pieces(h), 1u);
+    int64_t crossing = 0;
+    for (size_t i = 0; i < h.size(); ++i)
+        for (const int32_t* t = h.begin(i); t != h.end(i); ++t)
+            crossing += sheet_of(sheets[i], 0.5) != sheet_of(sheets[size_t(*t)], 0.5);
+    EXPECT_EQ(crossing, 2);
+}
+
 TEST(SampleGraph, RenumberFollowsTheOrder) {
     const std::vector<Vec3f> pts = to_float(sphere(500));
     const SampleGraph g = sample_graph(pts);
@@ -95,7 +126,9 @@ TEST(SurfaceTree, SplitsTwoSheetsByPieceSoThatNoLeafStraddlesThem) {
         EXPECT_GT(straddling, 64) << "the test needs leaves wider than the gap";
     }
     std::vector<Vec3f> pts = to_float(cloud);
-    const SampleGraph graph = sample_graph(pts);
+    SampleGraphOptions separate;  // the sheets as two separate surfaces: their pieces not linked
+    separate.link_pieces = false;
+    const SampleGraph graph = sample_graph(pts, separate);
     for (size_t i = 0; i < graph.size(); ++i)
         for (const int32_t* t = graph.begin(i); t != graph.end(i); ++t)
             ASSERT_EQ(sheet_of(pts[i], gap), sheet_of(pts[size_t(*t)], gap)) << "no link crosses the gap";
@@ -180,7 +213,9 @@ TEST(ForestInterconnection, LeavesApartWhatTheSamplesDoNotJoin) {
     for (const double gap : {0.08, -1.0}) {
         std::vector<Vec3> cloud = gap > 0.0 ? two_sheets(4000, gap) : flat_square(8000);
         std::vector<Vec3f> pts = to_float(cloud);
-        const SampleGraph graph = sample_graph(pts);
+        SampleGraphOptions separate;  // the sheets as two separate surfaces: their pieces not linked
+        separate.link_pieces = false;
+        const SampleGraph graph = sample_graph(pts, separate);
         KdTreeOptions o;
         o.graph = &graph;
         const KdTree tree = build_kdtree(pts, 64, o);
