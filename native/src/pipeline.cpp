@@ -138,11 +138,10 @@ void unfold_pleats(Mesh& mesh, const SampleSurface& surface, const OrientedSampl
     }
 }
 
-}  // namespace
-
-Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn& progress_fn, Report& report) {
-    check_options(options);
-    if (options.topology_auto) return quad_mesh_components(view, options, progress_fn, report);
+// One run of the pipeline. With surface_adjacency, when the base it builds falls into several
+// pieces, it stops after the fill-up with `apart` set (see quad_mesh).
+Mesh quad_mesh_once(const PointsView& view, const Options& options, const ProgressFn& progress_fn, Report& report,
+                    bool& apart) {
     Progress progress(progress_fn);
     StageClock clock(report, progress);
 
@@ -283,6 +282,11 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
         report.warnings.push_back("the fill-up finished " + std::to_string(fill.split_vertices) +
                                   " loop(s) with one extra vertex each");
     clock.end();
+    if (along && check_mesh(mesh).components > 1) {
+        report.interconnect_pieces = check_mesh(mesh).components;
+        apart = true;
+        return mesh;
+    }
 
     // Mesh optimisation (paper 5.2 and beyond), in the local frame of the samples.
     std::unique_ptr<SampleSurface> surface;
@@ -426,6 +430,28 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     report.vertices = int64_t(mesh.vertices.size());
     report.faces = int64_t(mesh.quads.size());
     report.seconds.emplace_back("total", clock.total());
+    return mesh;
+}
+
+}  // namespace
+
+Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn& progress_fn, Report& report) {
+    check_options(options);
+    if (options.topology_auto) return quad_mesh_components(view, options, progress_fn, report);
+    bool apart = false;
+    Mesh mesh = quad_mesh_once(view, options, progress_fn, report, apart);
+    if (!apart) return mesh;
+    // The samples of one piece of surface whose graph the construction along the surface could
+    // not join into one closed mesh (repeated points, a needle, text: each part's links too few):
+    // the paper's construction closes it as one, as before surface_adjacency.
+    const int64_t pieces = report.interconnect_pieces;
+    Options paper = options;
+    paper.surface_adjacency = false;
+    Report again;
+    apart = false;
+    mesh = quad_mesh_once(view, paper, progress_fn, again, apart);
+    again.interconnect_pieces = pieces;  // the report says so; nothing for the user to do
+    report = std::move(again);
     return mesh;
 }
 

@@ -57,7 +57,10 @@ struct Report {
     int64_t leaves = 0, tiles = 0, vertices = 0, faces = 0;
     int64_t leaf_plane_fallbacks = 0, leaf_clipped = 0;
     int64_t interconnect_relaxed = 0;   //!< connections that needed relaxed filters
-    int64_t interconnect_pieces = 0;    //!< surface_adjacency: disks the interconnection left apart (1: one disk)
+    //! surface_adjacency: disks the interconnection left apart (1: one disk); when the fill-up
+    //! could not join them into one closed mesh, the closed pieces it made, and the samples were
+    //! meshed by the paper's construction instead (the rest of the report is that run's)
+    int64_t interconnect_pieces = 0;
     int64_t fillup_off_surface = 0;     //!< surface_adjacency: fill-up quads whose new edge is not along the surface
     int64_t fillup_pieces_joined = 0;   //!< surface_adjacency: bridges that joined two of those disks
     int64_t fillup_relaxed = 0;         //!< times the distinct-tiles filter was dropped
