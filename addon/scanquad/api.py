@@ -30,6 +30,7 @@ PRESETS = {
         "repair_corners": False,
         "unfold_pleats": False,
         "reconnect_bad_quads": False,
+        "surface_adjacency": False,
     },
     # What we recommend to artists (docs/benchmarks.md, "Mesh optimisation"): a quarter of the faces
     # optimised, then one Catmull-Clark level projected onto the scan and relaxed again, so three

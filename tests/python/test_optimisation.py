@@ -221,7 +221,7 @@ def test_presets():
         assert scanquad.PRESETS[name]["surface_adjacency"] is True
         assert scanquad.PRESETS[name]["untangle"] is False
         assert scanquad.PRESETS[name]["unfold_pleats"] is False
-    assert scanquad.PRESETS["raw"].get("surface_adjacency", False) is False
+    assert scanquad.PRESETS["raw"]["surface_adjacency"] is False
     assert scanquad.PRESETS["raw"]["untangle"] is False
     assert scanquad.PRESETS["quality"]["repair_corners"] is True
     assert scanquad.PRESETS["detail"]["repair_corners"] is True
