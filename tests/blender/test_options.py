@@ -229,7 +229,8 @@ def test_unfold_pleats_moves_vertices_only_on_a_real_scan(scene):
     points = pointio.read_points(path)
     base = dict(preset="custom", resolution="FACES", target_faces=2000, topology="sphere", align="axis",
                 rectify_iterations=0, smooth_iterations=0, subdivision_levels=0,
-                reduce_singularities=False, untangle=True, repair_corners=False, reconnect_bad_quads=False)
+                reduce_singularities=False, untangle=True, repair_corners=False, reconnect_bad_quads=False,
+                surface_adjacency=False)  # the paper's construction, whose pleats the stage opens
     v0, q0, r0, _ = _mesh("Bunny", points, **base, unfold_pleats=False)
     v1, q1, r1, _ = _mesh("Bunny", points, **base, unfold_pleats=True)
     np.testing.assert_array_equal(q0, q1)  # only positions change
@@ -245,7 +246,8 @@ def test_reconnect_bad_quads_mends_bad_quads_on_a_real_scan(scene):
     points = pointio.read_points(path)
     base = dict(preset="custom", resolution="FACES", target_faces=2000, topology="sphere", align="axis",
                 rectify_iterations=3, smooth_iterations=10, subdivision_levels=0, fill_size_weight=0.5,
-                reduce_singularities=True, untangle=True, repair_corners=True, unfold_pleats=True)
+                reduce_singularities=True, untangle=True, repair_corners=True, unfold_pleats=True,
+                surface_adjacency=False)  # the construction whose bad quads were counted
     v0, q0, r0, c0 = _mesh("Bunny", points, **base, reconnect_bad_quads=False)
     v1, q1, r1, c1 = _mesh("Bunny", points, **base, reconnect_bad_quads=True)
     assert len(q0) == len(q1) == 2000 and c1["genus"] == 0
@@ -321,8 +323,9 @@ def test_fill_data_weight(scene):
 
 
 def test_interconnect_lambda_sets_the_distance_threshold(scene):
-    _, _, loose, _ = _mesh(**CUSTOM, interconnect_lambda=4.0)
-    _, _, tight, _ = _mesh(**CUSTOM, interconnect_lambda=1.0)
+    # The threshold of the paper's interconnection (section 4.1); along the surface there is none.
+    _, _, loose, _ = _mesh(**dict(CUSTOM, surface_adjacency=False), interconnect_lambda=4.0)
+    _, _, tight, _ = _mesh(**dict(CUSTOM, surface_adjacency=False), interconnect_lambda=1.0)
     assert tight["fallbacks"]["interconnect_relaxed"] > loose["fallbacks"]["interconnect_relaxed"]
 
 
