@@ -229,6 +229,9 @@ private:
     size_t joined_ = 0;
 };
 
+// A join that reverses a piece costs this much more (in units of the new edges' length, which
+// are far smaller): every join without a reversal comes first.
+constexpr double kFlipCost = 1e6;
 
 // The interconnection along the leaf adjacency: each node's tile sets form a forest of disks,
 // joined where their samples meet. Every vertex lies on exactly one loop, once.
@@ -262,6 +265,7 @@ private:
         double cost = std::numeric_limits<double>::infinity();
         int32_t p = -1, q = -1;  // pieces
         size_t i = 0, j = 0;     // their open half-edges a->b (loop p) and c->d (loop q)
+        bool flip = false;       // q is reversed first (its half-edge becomes d->c)
     };
 
     void add_face_normal(const Quad& q) {
@@ -338,36 +342,42 @@ private:
 
     // The best connector between pieces p and q: open half-edges a->b of the larger and c->d of the
     // smaller with a-d and c-b adjacent leaves, the quad b a d c facing as both faces do; shortest
-    // new edges. No piece is ever reversed to make a join: the tiles' orientation comes from the
-    // samples, and a reversal decided from a failed join was wrong more often than the tiles (the
-    // quality preset, 8000 faces, seed 0: cow Hausdorff 11.9% -> 4.2%, elk 7.7% -> 1.9% at the
-    // base); pieces left apart are bridged by the fill-up along the surface.
+    // new edges. The tiles' orientation comes from the samples and can be wrong on a part thinner
+    // than the sampling resolves: where no such connector exists, the smaller piece reversed
+    // (its half-edge d->c, new edges a-c and d-b) is tried, after every join without a reversal.
     void best_join(int32_t p, int32_t q, Join& best) const {
         if (loops_[size_t(p)].size() > loops_[size_t(q)].size()) std::swap(p, q);
         const BoundaryLoop& small = loops_[size_t(p)];
         const BoundaryLoop& large = loops_[size_t(q)];
-        for (size_t j = 0; j < small.size(); ++j) {
-            const int32_t c = small[j].from, d = small[(j + 1) % small.size()].from;
-            for (const int32_t a : candidates(d, q)) {
-                const size_t i = size_t(index_of_[size_t(a)]);
-                const int32_t b = large[(i + 1) % large.size()].from;
-                if (!near(b, c)) continue;
-                const Vec3 &pa = v_[size_t(a)], &pb = v_[size_t(b)], &pc = v_[size_t(c)], &pd = v_[size_t(d)];
-                // The quad b a d c must not twist against the faces it continues.
-                const Vec3 n = (pd - pb).cross(pc - pa);
-                if (!(n.dot(normal_[size_t(large[i].face)]) > 0.0) || !(n.dot(normal_[size_t(small[j].face)]) > 0.0))
-                    continue;
-                const double cost = (pa - pd).norm() + (pc - pb).norm();
-                const int32_t lo = std::min(p, q), hi = std::max(p, q);
-                if (cost < best.cost || (cost == best.cost && (lo < std::min(best.p, best.q) ||
-                                                               (lo == std::min(best.p, best.q) && hi < std::max(best.p, best.q))))) {
-                    best.cost = cost;
-                    best.p = q;  // a->b in p's loop of the Join, c->d in q's
-                    best.q = p;
-                    best.i = i;
-                    best.j = j;
+        for (int flip = 0; flip < 2; ++flip) {
+            for (size_t j = 0; j < small.size(); ++j) {
+                int32_t c = small[j].from, d = small[(j + 1) % small.size()].from;
+                if (flip) std::swap(c, d);  // reversed, the half-edge runs d -> c: renamed c -> d
+                const double face_side = flip ? -1.0 : 1.0;
+                for (const int32_t a : candidates(d, q)) {
+                    const size_t i = size_t(index_of_[size_t(a)]);
+                    const int32_t b = large[(i + 1) % large.size()].from;
+                    if (!near(b, c)) continue;
+                    const Vec3 &pa = v_[size_t(a)], &pb = v_[size_t(b)], &pc = v_[size_t(c)], &pd = v_[size_t(d)];
+                    // The quad b a d c must not twist against the faces it continues.
+                    const Vec3 n = (pd - pb).cross(pc - pa);
+                    if (!(n.dot(normal_[size_t(large[i].face)]) > 0.0) ||
+                        !(face_side * n.dot(normal_[size_t(small[j].face)]) > 0.0))
+                        continue;
+                    const double cost = (pa - pd).norm() + (pc - pb).norm() + (flip ? kFlipCost : 0.0);
+                    const int32_t lo = std::min(p, q), hi = std::max(p, q);
+                    if (cost < best.cost || (cost == best.cost && (lo < std::min(best.p, best.q) ||
+                                                                   (lo == std::min(best.p, best.q) && hi < std::max(best.p, best.q))))) {
+                        best.cost = cost;
+                        best.p = q;  // a->b in p's loop of the Join, c->d in q's
+                        best.q = p;
+                        best.i = i;
+                        best.j = j;
+                        best.flip = flip;
+                    }
                 }
             }
+            if (best.p >= 0 && !best.flip) return;
         }
     }
 
@@ -385,8 +395,27 @@ private:
         return out;
     }
 
-    int32_t join(const Join& j) {
-        two_step_joins_ += relaxed_;
+    // Reverses piece p: its faces (corners 1 and 3 swapped) and its loop.
+    void reverse_piece(int32_t p) {
+        for (int32_t f : faces_[size_t(p)]) {
+            std::swap(quads_[size_t(f)][1], quads_[size_t(f)][3]);
+            normal_[size_t(f)] = -normal_[size_t(f)];
+        }
+        BoundaryLoop& loop = loops_[size_t(p)];
+        const size_t n = loop.size();
+        BoundaryLoop r(n);
+        for (size_t k = 0; k < n; ++k) r[k] = {loop[(n - k) % n].from, loop[(n - k - 1) % n].face};
+        loop = std::move(r);
+        for (size_t k = 0; k < n; ++k) index_of_[size_t(loop[k].from)] = int32_t(k);
+        ++reversed_;
+    }
+
+    int32_t join(const Join& join) {
+        Join j = join;
+        if (j.flip) {  // half-edge j of q ran c -> d; reversed, d -> c sits at nb - 1 - j
+            reverse_piece(j.q);
+            j.j = loops_[size_t(j.q)].size() - 1 - j.j;
+        }
         BoundaryLoop& a = loops_[size_t(j.p)];
         BoundaryLoop& b = loops_[size_t(j.q)];
         const size_t na = a.size(), nb = b.size();
@@ -422,11 +451,11 @@ private:
     std::vector<Vec3> normal_;              // unit normal of each quad
     std::vector<int32_t> tile_of_node_;
     size_t joined_ = 0;
+    int64_t reversed_ = 0;
     bool relaxed_ = false;  // at the root, after the joins along adjacent leaves
-    int64_t two_step_joins_ = 0;
 
 public:
-    int64_t two_step_joins() const { return two_step_joins_; }
+    int64_t reversed() const { return reversed_; }
 };
 
 }  // namespace
@@ -441,7 +470,7 @@ InterconnectResult interconnect(const KdTree& tree, const std::vector<Vec3>& ver
             throw InvalidInput("interconnect: the leaf adjacency needs consistently oriented tiles (keep_orientation)");
         ForestConnector forest(tree, vertices, result.quads, *options.adjacency, progress);
         result.loops = forest.run();
-        result.relaxed = forest.two_step_joins();
+        result.relaxed = forest.reversed();
         double total = 0.0;
         for (size_t t = 0; t < tree.tile_nodes.size(); ++t)
             for (int k = 0; k < 4; ++k)

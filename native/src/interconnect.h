@@ -39,7 +39,7 @@ struct InterconnectResult {
     //! it one per piece of the forest (#T - pieces connectors), each a disk.
     std::vector<BoundaryLoop> loops;
     double mean_edge_length = 0.0;  //!< m: mean edge length of the base tiles
-    int64_t relaxed = 0;       //!< connections that needed relaxed filters (with adjacency: joins of pieces whose leaves are two steps apart)
+    int64_t relaxed = 0;       //!< connections that needed relaxed filters (with adjacency: pieces reversed to join)
 };
 
 //! Outward normal, in the plane of its quad, of the edge a-b of a quad with centroid `centroid`
