@@ -271,16 +271,6 @@ Mesh quad_mesh_components(const PointsView& view, const Options& options, const 
         Mesh m;
         try {
             m = quad_mesh(pv, inner, progress_fn, r);
-            // Handles the data show but the construction along the surface did not open (a torus
-            // of 3,000 samples at 300 faces: genus 0): the paper's construction, whose bridges
-            // follow the estimate, meshes the piece instead.
-            if (inner.surface_adjacency && estimate.genus > 0 && check_mesh(m).genus < estimate.genus) {
-                Options paper = inner;
-                paper.surface_adjacency = false;
-                Report again;
-                m = quad_mesh(pv, paper, progress_fn, again);
-                r = std::move(again);
-            }
         } catch (const InvalidInput& e) {  // a degenerate piece (a line of debris, ...): drop it
             if (found.pieces.size() == 1) throw;
             ++report.pieces_dropped;

@@ -238,8 +238,8 @@ constexpr double kFlipCost = 1e6;
 class ForestConnector {
 public:
     ForestConnector(const KdTree& tree, const std::vector<Vec3>& vertices, std::vector<Quad>& quads,
-                    const LeafAdjacency& adjacency, Progress* progress)
-        : tree_(tree), v_(vertices), quads_(quads), adj_(adjacency), progress_(progress) {
+                    const LeafAdjacency& adjacency, bool reverse_pieces, Progress* progress)
+        : tree_(tree), v_(vertices), quads_(quads), adj_(adjacency), reverse_pieces_(reverse_pieces), progress_(progress) {
         piece_of_.assign(vertices.size(), -1);
         index_of_.assign(vertices.size(), -1);
         tile_of_node_.assign(tree.nodes.size(), -1);
@@ -343,13 +343,14 @@ private:
     // The best connector between pieces p and q: open half-edges a->b of the larger and c->d of the
     // smaller with a-d and c-b adjacent leaves, the quad b a d c facing as both faces do; shortest
     // new edges. The tiles' orientation comes from the samples and can be wrong on a part thinner
-    // than the sampling resolves: where no such connector exists, the smaller piece reversed
-    // (its half-edge d->c, new edges a-c and d-b) is tried, after every join without a reversal.
+    // than the sampling resolves: with reverse_pieces, where no such connector exists, the smaller
+    // piece reversed (its half-edge d->c, new edges a-c and d-b) is tried, after every join
+    // without a reversal.
     void best_join(int32_t p, int32_t q, Join& best) const {
         if (loops_[size_t(p)].size() > loops_[size_t(q)].size()) std::swap(p, q);
         const BoundaryLoop& small = loops_[size_t(p)];
         const BoundaryLoop& large = loops_[size_t(q)];
-        for (int flip = 0; flip < 2; ++flip) {
+        for (int flip = 0; flip < (reverse_pieces_ ? 2 : 1); ++flip) {
             for (size_t j = 0; j < small.size(); ++j) {
                 int32_t c = small[j].from, d = small[(j + 1) % small.size()].from;
                 if (flip) std::swap(c, d);  // reversed, the half-edge runs d -> c: renamed c -> d
@@ -444,6 +445,7 @@ private:
     const std::vector<Vec3>& v_;
     std::vector<Quad>& quads_;
     const LeafAdjacency& adj_;
+    const bool reverse_pieces_;
     Progress* progress_;
     std::vector<BoundaryLoop> loops_;       // by piece; emptied when joined
     std::vector<std::vector<int32_t>> faces_;  // by piece: its quads
@@ -468,7 +470,7 @@ InterconnectResult interconnect(const KdTree& tree, const std::vector<Vec3>& ver
     if (options.adjacency) {
         if (!options.keep_orientation)
             throw InvalidInput("interconnect: the leaf adjacency needs consistently oriented tiles (keep_orientation)");
-        ForestConnector forest(tree, vertices, result.quads, *options.adjacency, progress);
+        ForestConnector forest(tree, vertices, result.quads, *options.adjacency, options.reverse_pieces, progress);
         result.loops = forest.run();
         result.relaxed = forest.reversed();
         double total = 0.0;

@@ -23,6 +23,9 @@ struct InterconnectOptions {
     //! a forest of tile sets: pieces its samples do not show adjacent stay apart, and are joined at
     //! an ancestor where they meet, or left to the fill-up (one loop per piece).
     const LeafAdjacency* adjacency = nullptr;
+    //! With adjacency: a piece may be reversed to make a join where no join keeps the tiles'
+    //! orientation (after every such join). Off, wrongly oriented pieces stay apart.
+    bool reverse_pieces = false;
 };
 
 //! One open (boundary) half-edge of a loop: from `from` to the next entry's `from`, belonging to

@@ -141,7 +141,7 @@ void unfold_pleats(Mesh& mesh, const SampleSurface& surface, const OrientedSampl
 // One run of the pipeline. With surface_adjacency, when the base it builds falls into several
 // pieces, it stops after the fill-up with `apart` set (see quad_mesh).
 Mesh quad_mesh_once(const PointsView& view, const Options& options, const ProgressFn& progress_fn, Report& report,
-                    bool& apart) {
+                    bool reverse_pieces, bool& apart) {
     Progress progress(progress_fn);
     StageClock clock(report, progress);
 
@@ -253,6 +253,7 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
     ic.lambda = options.interconnect_lambda;
     ic.keep_orientation = true;
     ic.adjacency = along;
+    ic.reverse_pieces = reverse_pieces;
     InterconnectResult joined = interconnect(tree, mesh.vertices, std::move(tile_quads), ic, &progress);
     report.interconnect_relaxed = joined.relaxed;
     if (along) report.interconnect_pieces = int64_t(joined.loops.size());
@@ -438,20 +439,30 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
 Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn& progress_fn, Report& report) {
     check_options(options);
     if (options.topology_auto) return quad_mesh_components(view, options, progress_fn, report);
+    // Along the surface, the tiles' orientation first: reversing a piece to join it is right less
+    // often than the tiles (quality preset, 8000 faces, seed 0, the base at 2000 faces: cow
+    // Hausdorff 11.9% with reversals, 4.2% without; elk 7.7% and 1.9%). Only when without
+    // reversals the base falls into several closed meshes (armadillo, hand) are they allowed; and
+    // when even then (repeated points, a needle, text: each part's links too few), the paper's
+    // construction closes the samples as one, as before surface_adjacency.
     bool apart = false;
-    Mesh mesh = quad_mesh_once(view, options, progress_fn, report, apart);
+    Mesh mesh = quad_mesh_once(view, options, progress_fn, report, false, apart);
     if (!apart) return mesh;
-    // The samples of one piece of surface whose graph the construction along the surface could
-    // not join into one closed mesh (repeated points, a needle, text: each part's links too few):
-    // the paper's construction closes it as one, as before surface_adjacency.
-    const int64_t pieces = report.interconnect_pieces;
-    Options paper = options;
-    paper.surface_adjacency = false;
+    int64_t pieces = report.interconnect_pieces;
     Report again;
     apart = false;
-    mesh = quad_mesh_once(view, paper, progress_fn, again, apart);
-    again.interconnect_pieces = pieces;  // the report says so; nothing for the user to do
-    report = std::move(again);
+    mesh = quad_mesh_once(view, options, progress_fn, again, true, apart);
+    if (!apart) {
+        report = std::move(again);
+        return mesh;
+    }
+    pieces = again.interconnect_pieces;
+    Options paper = options;
+    paper.surface_adjacency = false;
+    Report last;
+    mesh = quad_mesh_once(view, paper, progress_fn, last, false, apart);
+    last.interconnect_pieces = pieces;  // the report says so; nothing for the user to do
+    report = std::move(last);
     return mesh;
 }
 
