@@ -23,6 +23,9 @@ struct InterconnectOptions {
     //! a forest of tile sets: pieces its samples do not show adjacent stay apart, and are joined at
     //! an ancestor where they meet, or left to the fill-up (one loop per piece).
     const LeafAdjacency* adjacency = nullptr;
+    //! With adjacency: a piece may be reversed to make a join where no join keeps the tiles'
+    //! orientation (after every such join). Off, wrongly oriented pieces stay apart.
+    bool reverse_pieces = false;
 };
 
 //! One open (boundary) half-edge of a loop: from `from` to the next entry's `from`, belonging to
@@ -39,7 +42,7 @@ struct InterconnectResult {
     //! it one per piece of the forest (#T - pieces connectors), each a disk.
     std::vector<BoundaryLoop> loops;
     double mean_edge_length = 0.0;  //!< m: mean edge length of the base tiles
-    int64_t relaxed = 0;       //!< connections that needed relaxed filters (with adjacency: joins of pieces whose leaves are two steps apart)
+    int64_t relaxed = 0;       //!< connections that needed relaxed filters (with adjacency: pieces reversed to join)
 };
 
 //! Outward normal, in the plane of its quad, of the edge a-b of a quad with centroid `centroid`
