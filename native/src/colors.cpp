@@ -189,7 +189,17 @@ Grid grid_around(const Eigen::AlignedBox3d& box, double margin, double cell, int
         }
         return ok && cells <= double(most);
     };
-    while (!fit()) cell *= 1.25;  // coarser cells until the grid fits
+    if (!(cell > 0.0) || !std::isfinite(cell)) cell = 1.0;
+    // Coarser cells until the grid fits; a box that never fits (not finite) gets one cell.
+    bool fits = fit();
+    for (int k = 0; k < 4096 && !fits && cell < HUGE_VAL; ++k) {
+        cell *= 1.25;
+        fits = fit();
+    }
+    if (!fits) {
+        for (int64_t& d : g.dims) d = 1;
+        cell = HUGE_VAL;
+    }
     g.cell = cell;
     g.inverse = 1.0 / cell;
     return g;

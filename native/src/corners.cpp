@@ -79,9 +79,14 @@ Anchor anchor_of(const Mesh& original, size_t v, const SampleSurface& surface) {
 
 // Tries to move vertex v (along its tangent plane, then onto the scan); true if it moved. The
 // mesh's vertex v is used as scratch while searching.
+constexpr std::ptrdiff_t kMostRepairValence = 64;
+
 bool repair_vertex(Mesh& m, const Mesh& original, const VertexFaces& vf, size_t v, const SampleSurface& surface,
                    const std::vector<Vec3>& reference, const CornerRepairOptions& o,
                    std::unordered_map<size_t, Anchor>& anchors) {
+    // A vertex of a fan this wide (a fill-up on degenerate input) is left: each try would cost
+    // its whole fan, and no position mends so many corners at once.
+    if (vf.end(v) - vf.begin(v) > kMostRepairValence) return false;
     const Vec3 origin = m.vertices[v];
     Vec3 normal = Vec3::Zero();
     double length = 0.0;

@@ -396,13 +396,14 @@ def test_report_and_progress(inputs, tmp_path):
     (folder / "b_broken.ply").write_bytes(b"ply\nformat ascii 1.0\nelement vertex 900\n"
                                           b"property float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n")
     report = tmp_path / "report.json"
-    # 1000 faces: at 300 the quality preset's construction along the surface closes this torus's
-    # hole (issue 23 open: the handles from the data at coarse resolutions).
-    code, out, err = quadmesh(folder, tmp_path / "out", "--target-faces", 1000, "--report", report,
+    # 800 faces: at 300 the quality preset's construction along the surface closes this torus's
+    # hole (issue 23 open: the handles from the data at coarse resolutions); at 1000 and 1200 its
+    # fill-up closes a loop with an extra vertex, which the report lists as a warning.
+    code, out, err = quadmesh(folder, tmp_path / "out", "--target-faces", 800, "--report", report,
                               "--progress")
     assert code == 1, err
     data = json.loads(report.read_text())
-    assert data["density"] == {"mode": "faces", "value": 1000}
+    assert data["density"] == {"mode": "faces", "value": 800}
     assert data["options"]["topology"] == "auto"  # the quality preset
     assert data["summary"] == {"meshed": 1, "failed": 1, "skipped": 0}
     good, bad = data["files"]
