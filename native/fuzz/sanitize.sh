@@ -118,7 +118,9 @@ run_harness() {
     local name=$1 secs=$2 work=$3
     shift 3
     mkdir -p "$work/corpus" "$work/findings"
-    "$ROOT/build-fuzz/$name" -max_total_time="$secs" -timeout=120 -rss_limit_mb=2048 -print_final_stats=1 \
+    # -timeout: the corpus's slowest input (seed-fillup-wide-radius, 2 s in the release build)
+    # takes about 140 s in this -O1 instrumented build; only an input slower than 300 s is a hang.
+    "$ROOT/build-fuzz/$name" -max_total_time="$secs" -timeout=300 -rss_limit_mb=2048 -print_final_stats=1 \
         -artifact_prefix="$work/findings/" "$@" "$work/corpus" "$ROOT/tests/fuzz_corpus/$name" \
         >"$work/fuzz.log" 2>&1
     local rc=$?
