@@ -4,6 +4,7 @@
 // process's CPU seconds (what one core spends, whatever else the machine runs) and wall seconds.
 // Usage: scanquad_bench_self_intersection [faces]   (default 200000)
 #include "pipeline.h"
+#include "bench_cloud.h"
 #include "self_intersection.h"
 
 #include <algorithm>
@@ -50,23 +51,6 @@ Mesh quad_sphere(int n) {
                     m.quads.push_back(q);
                 }
     return m;
-}
-
-// A bumpy ellipsoid with 0.1% noise (native/bench/benchmark.cpp's cloud).
-std::vector<double> bumpy_cloud(int64_t n) {
-    std::mt19937_64 rng(12345);
-    std::normal_distribution<double> gauss(0.0, 1.0);
-    std::vector<double> xyz(size_t(3 * n));
-    for (int64_t i = 0; i < n; ++i) {
-        double x = gauss(rng), y = gauss(rng), z = gauss(rng);
-        const double len = std::sqrt(x * x + y * y + z * z) + 1e-300;
-        x /= len, y /= len, z /= len;
-        const double bump = 1.0 + 0.15 * std::sin(5 * x) * std::sin(4 * y) * std::sin(3 * z);
-        xyz[size_t(3 * i)] = 1.6 * x * bump + 0.003 * gauss(rng);
-        xyz[size_t(3 * i + 1)] = 1.0 * y * bump + 0.003 * gauss(rng);
-        xyz[size_t(3 * i + 2)] = 0.8 * z * bump + 0.003 * gauss(rng);
-    }
-    return xyz;
 }
 
 struct Seconds {
@@ -129,7 +113,7 @@ int main(int argc, char** argv) {
     for (const Quad& q : sphere.quads) tris.push_back({q[0], q[1], q[2]}), tris.push_back({q[0], q[2], q[3]});
     row("its triangles", sphere.vertices, tris);
 
-    const std::vector<double> xyz = bumpy_cloud(5 * faces);
+    const std::vector<double> xyz = scanquad::bench::make_cloud(5 * faces);
     scanquad::Options options;  // the paper's method
     options.target_faces = faces;
     scanquad::Report report;
