@@ -1,7 +1,6 @@
 #include "genus_estimate.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -13,79 +12,161 @@ struct Grid {
     int64_t nx = 0, ny = 0, nz = 0;
     std::vector<uint8_t> cells;
     int64_t at(int64_t x, int64_t y, int64_t z) const { return (z * ny + y) * nx + x; }
-    bool inside(int64_t x, int64_t y, int64_t z) const {
-        return x >= 0 && y >= 0 && z >= 0 && x < nx && y < ny && z < nz;
-    }
-    bool full(int64_t x, int64_t y, int64_t z) const { return inside(x, y, z) && cells[size_t(at(x, y, z))]; }
 };
 
-// Components of the cells equal to `value`, 26-connected (value 1) or 6-connected (value 0).
-int64_t count_components(const Grid& g, uint8_t value) {
-    std::vector<uint8_t> seen(g.cells.size(), 0);
+constexpr uint8_t kShell = 1, kCavity = 2;  // cell values; 0: outside
+
+// Marks the empty cells the outside does not reach (6-connected from cell 0, which the margin
+// keeps empty) as kCavity; returns how many 6-connected cavities there are.
+int64_t fill_cavities(Grid& g) {
+    const int64_t n = int64_t(g.cells.size());
+    std::vector<uint8_t> outside(g.cells.size(), 0);
     std::vector<int64_t> stack;
-    int64_t count = 0;
-    const bool full = value != 0;
+    // Offsets of the 6 neighbours. Cells on the grid's faces are empty (the margin), so an offset
+    // that wraps to the next row joins two empty cells of the outside and changes nothing.
+    const int64_t step[6] = {-1, 1, -g.nx, g.nx, -g.nx * g.ny, g.nx * g.ny};
+    const auto flood = [&](int64_t start, std::vector<uint8_t>& mark) {
+        mark[size_t(start)] = 1;
+        stack.assign(1, start);
+        while (!stack.empty()) {
+            const int64_t c = stack.back();
+            stack.pop_back();
+            for (const int64_t d : step) {
+                const int64_t o = c + d;
+                if (o < 0 || o >= n || g.cells[size_t(o)] || mark[size_t(o)]) continue;
+                mark[size_t(o)] = 1;
+                stack.push_back(o);
+            }
+        }
+    };
+    flood(0, outside);
+    std::vector<uint8_t> reached = outside;
+    int64_t cavities = 0;
+    for (int64_t c = 0; c < n; ++c) {
+        if (g.cells[size_t(c)] || reached[size_t(c)]) continue;
+        ++cavities;
+        flood(c, reached);
+    }
+    for (int64_t c = 0; c < n; ++c)
+        if (!g.cells[size_t(c)] && !outside[size_t(c)]) g.cells[size_t(c)] = kCavity;
+    return cavities;
+}
+
+// Dilates (grow) or erodes the non-empty cells of g by a cube of radius r, one axis at a time (a
+// sliding count along each line); a grown cell becomes kShell, an eroded one empty.
+void morph(Grid& g, int64_t r, bool grow) {
+    if (r <= 0) return;
+    const int64_t n[3] = {g.nx, g.ny, g.nz}, stride[3] = {1, g.nx, g.nx * g.ny};
+    std::vector<uint8_t> line;
+    for (int axis = 0; axis < 3; ++axis) {
+        const int64_t len = n[axis], st = stride[axis];
+        const int u = (axis + 1) % 3, v = (axis + 2) % 3;  // the other two axes span the lines' starts
+        line.resize(size_t(len));
+        for (int64_t j = 0; j < n[v]; ++j)
+            for (int64_t i = 0; i < n[u]; ++i) {
+                const int64_t start = i * stride[u] + j * stride[v];
+                for (int64_t k = 0; k < len; ++k) line[size_t(k)] = g.cells[size_t(start + k * st)] != 0;
+                int64_t count = 0;  // of non-empty cells in [k - r, k + r]
+                for (int64_t k = 0; k < std::min(r, len); ++k) count += line[size_t(k)];
+                for (int64_t k = 0; k < len; ++k) {
+                    if (k + r < len) count += line[size_t(k + r)];
+                    if (k - r - 1 >= 0) count -= line[size_t(k - r - 1)];
+                    const int64_t window = std::min(len - 1, k + r) - std::max<int64_t>(0, k - r) + 1;
+                    uint8_t& c = g.cells[size_t(start + k * st)];
+                    if (grow && count > 0 && !c) c = kShell;
+                    if (!grow && count < window) c = 0;
+                }
+            }
+    }
+}
+
+// The 26-connected parts of the non-empty cells (shell and cavity): how many there are, and into
+// `closed` whether each holds a cavity cell.
+int64_t count_parts(const Grid& g, std::vector<uint8_t>& closed) {
+    std::vector<uint8_t> seen(g.cells.size(), 0);
+    // Offsets of the 26 neighbours: non-empty cells lie two cells or more inside the grid (the
+    // margin), so their neighbours are cells of the grid.
+    std::vector<int64_t> step;
+    for (int64_t dz = -1; dz <= 1; ++dz)
+        for (int64_t dy = -1; dy <= 1; ++dy)
+            for (int64_t dx = -1; dx <= 1; ++dx)
+                if (dx || dy || dz) step.push_back((dz * g.ny + dy) * g.nx + dx);
+    std::vector<int64_t> stack;
+    closed.clear();
     for (int64_t start = 0; start < int64_t(g.cells.size()); ++start) {
-        if (g.cells[size_t(start)] != value || seen[size_t(start)]) continue;
-        ++count;
+        if (!g.cells[size_t(start)] || seen[size_t(start)]) continue;
+        bool cavity = false;
         seen[size_t(start)] = 1;
         stack.assign(1, start);
         while (!stack.empty()) {
             const int64_t c = stack.back();
             stack.pop_back();
-            const int64_t x = c % g.nx, y = (c / g.nx) % g.ny, z = c / (g.nx * g.ny);
-            for (int64_t dz = -1; dz <= 1; ++dz)
-                for (int64_t dy = -1; dy <= 1; ++dy)
-                    for (int64_t dx = -1; dx <= 1; ++dx) {
-                        if (!full && std::abs(dx) + std::abs(dy) + std::abs(dz) != 1) continue;
-                        const int64_t X = x + dx, Y = y + dy, Z = z + dz;
-                        if (!g.inside(X, Y, Z)) continue;
-                        const int64_t o = g.at(X, Y, Z);
-                        if (g.cells[size_t(o)] != value || seen[size_t(o)]) continue;
-                        seen[size_t(o)] = 1;
-                        stack.push_back(o);
-                    }
+            cavity = cavity || g.cells[size_t(c)] == kCavity;
+            for (const int64_t d : step) {
+                const int64_t o = c + d;
+                if (!g.cells[size_t(o)] || seen[size_t(o)]) continue;
+                seen[size_t(o)] = 1;
+                stack.push_back(o);
+            }
         }
+        closed.push_back(cavity);
     }
-    return count;
+    return int64_t(closed.size());
 }
 
-// Euler characteristic of the union of the full cells as closed unit cubes: each of the 27 faces
-// of every cube (itself, 6 squares, 12 edges, 8 corners) is counted once, by the full cube of the
-// smallest index among the cubes that share it, with sign (-1)^dimension.
+// Euler characteristic of the union of the non-empty cells as closed unit cubes: corners - edges
+// + squares - cubes of the cubical complex, each present when a cube it bounds is. Each is
+// counted at the cell of the highest index among the cubes about it; cells on the grid's faces
+// are empty (the margin), so the offsets never reach a non-empty cell across a wrap.
 int64_t euler_characteristic(const Grid& g) {
-    int64_t chi = 0;
-    for (int64_t z = 0; z < g.nz; ++z)
-        for (int64_t y = 0; y < g.ny; ++y)
-            for (int64_t x = 0; x < g.nx; ++x) {
-                if (!g.cells[size_t(g.at(x, y, z))]) continue;
-                const int64_t self = g.at(x, y, z);
-                for (int oz = 0; oz < 3; ++oz)
-                    for (int oy = 0; oy < 3; ++oy)
-                        for (int ox = 0; ox < 3; ++ox) {
-                            // Per axis: 2 = the face spans the cube, 0 / 1 = it lies on the low / high side.
-                            const std::array<int, 3> o{ox, oy, oz};
-                            int dim = 0;
-                            bool owner = true;
-                            std::array<int64_t, 3> lo{}, hi{};
-                            const std::array<int64_t, 3> p{x, y, z};
-                            for (int a = 0; a < 3; ++a) {
-                                if (o[size_t(a)] == 2) {
-                                    ++dim;
-                                    lo[size_t(a)] = hi[size_t(a)] = p[size_t(a)];
-                                } else {
-                                    lo[size_t(a)] = p[size_t(a)] + o[size_t(a)] - 1;
-                                    hi[size_t(a)] = lo[size_t(a)] + 1;
-                                }
-                            }
-                            for (int64_t Z = lo[2]; Z <= hi[2] && owner; ++Z)
-                                for (int64_t Y = lo[1]; Y <= hi[1] && owner; ++Y)
-                                    for (int64_t X = lo[0]; X <= hi[0] && owner; ++X)
-                                        if (g.full(X, Y, Z) && g.at(X, Y, Z) < self) owner = false;
-                            if (owner) chi += (dim % 2 == 0) ? 1 : -1;
-                        }
-            }
-    return chi;
+    const int64_t n = int64_t(g.cells.size()), sx = 1, sy = g.nx, sz = g.nx * g.ny;
+    const auto full = [&](int64_t c) { return c >= 0 && g.cells[size_t(c)] != 0; };
+    int64_t corners = 0, edges = 0, squares = 0, cubes = 0;
+    for (int64_t c = 0; c < n; ++c) {
+        const bool f[8] = {full(c), full(c - sx), full(c - sy), full(c - sx - sy),
+                           full(c - sz), full(c - sx - sz), full(c - sy - sz), full(c - sx - sy - sz)};
+        cubes += f[0];
+        squares += (f[0] || f[1]) + (f[0] || f[2]) + (f[0] || f[4]);  // normal to x, y, z
+        edges += (f[0] || f[2] || f[4] || f[6]) + (f[0] || f[1] || f[4] || f[5]) + (f[0] || f[1] || f[2] || f[3]);  // along x, y, z
+        corners += f[0] || f[1] || f[2] || f[3] || f[4] || f[5] || f[6] || f[7];
+    }
+    return corners - edges + squares - cubes;
+}
+
+// The estimate at one voxel size: genus -1 when the scale is not trusted.
+GenusEstimate estimate_at(const std::vector<Vec3f>& points, const Vec3& lo, const Vec3& hi, double voxel, int64_t close,
+                          int64_t margin) {
+    GenusEstimate out;
+    Grid g;
+    g.nx = int64_t(std::floor((hi.x() - lo.x()) / voxel)) + 1 + 2 * margin;
+    g.ny = int64_t(std::floor((hi.y() - lo.y()) / voxel)) + 1 + 2 * margin;
+    g.nz = int64_t(std::floor((hi.z() - lo.z()) / voxel)) + 1 + 2 * margin;
+    g.cells.assign(size_t(g.nx * g.ny * g.nz), 0);
+    for (const Vec3f& p : points) {
+        const Vec3 q = (p.cast<double>() - lo) / voxel;
+        g.cells[size_t(g.at(int64_t(q.x()) + margin, int64_t(q.y()) + margin, int64_t(q.z()) + margin))] = kShell;
+    }
+    // Thickened by 1 + `closing` voxels (a cube about each hit): closes the sampling's pinholes.
+    morph(g, 1 + close, true);
+    // The solid the shell bounds: the shell and its cavities (the empty voxels the outside,
+    // 6-connected from the corner, does not reach). Its genus is the surface's, however many
+    // cavities thin parts split the inside into, since a thin part only fills the solid in.
+    const int64_t cavities = fill_cavities(g);
+    // Then eroded by `closing` voxels: tunnels that narrow thickening alone would leave (the noise
+    // of a real scan lets the outside through the shell and out again) stay shut, and since the
+    // erosion is less than the thickening, the solid still holds every voxel of the samples.
+    morph(g, close, false);
+    std::vector<uint8_t> closed;
+    out.voxel = voxel;
+    out.euler = euler_characteristic(g);
+    out.b0 = count_parts(g, closed);
+    out.b2 = cavities;
+    out.b1 = out.b0 - out.euler;  // the filled solid's complement is connected: b2 = 0
+    // Every part must enclose a cavity: a part that does not is an open sheet (a scan with
+    // holes at this scale), whose tunnels are the holes'; such a scale is not trusted.
+    const bool all_closed = std::all_of(closed.begin(), closed.end(), [](uint8_t c) { return c != 0; });
+    out.genus = all_closed && out.b1 >= 0 ? out.b1 : -1;
+    return out;
 }
 
 }  // namespace
@@ -106,41 +187,27 @@ GenusEstimate estimate_genus(const std::vector<Vec3f>& all, double spacing, cons
         hi = hi.cwiseMax(p.cast<double>());
     }
     const double extent = (hi - lo).maxCoeff();
+    // Margin: the thickening, and two empty layers (the outside is connected; no offset wraps).
+    const int64_t close = std::max(0, options.closing), margin = close + 3;
+    const double finest = extent / double(std::max(8, options.max_cells) - 2 * margin);
     for (double scale : options.scales) {
-        // Two voxels of margin: one for the thickening, one so that the outside is connected.
-        const double voxel = std::max(scale * step, extent / double(std::max(8, options.max_cells) - 4));
-        if (!(voxel > 0.0)) break;
-        Grid g;
-        g.nx = int64_t(std::floor((hi.x() - lo.x()) / voxel)) + 5;
-        g.ny = int64_t(std::floor((hi.y() - lo.y()) / voxel)) + 5;
-        g.nz = int64_t(std::floor((hi.z() - lo.z()) / voxel)) + 5;
-        std::vector<uint8_t> hit(size_t(g.nx * g.ny * g.nz), 0);
-        for (const Vec3f& p : points) {
-            const Vec3 q = (p.cast<double>() - lo) / voxel;
-            hit[size_t(g.at(int64_t(q.x()) + 2, int64_t(q.y()) + 2, int64_t(q.z()) + 2))] = 1;
+        // A scan's noise can open or shut a tunnel at one voxel size and not at the next: the
+        // estimate is the median of the trusted ones at the jittered sizes (the lower of two), and
+        // a scale with fewer than two trusted (or its only size untrusted) is passed over.
+        std::vector<GenusEstimate> found;
+        std::vector<double> sizes;
+        for (double j : options.jitter) {
+            const double voxel = std::max(scale * j * step, finest);
+            if (!(voxel > 0.0) || !std::isfinite(voxel)) continue;
+            if (std::find(sizes.begin(), sizes.end(), voxel) != sizes.end()) continue;  // clamped to the same size
+            sizes.push_back(voxel);
+            out = estimate_at(points, lo, hi, voxel, close, margin);
+            if (out.genus >= 0) found.push_back(out);
         }
-        g.cells.assign(hit.size(), 0);  // thickened by one voxel (26-neighbourhood): closes pinholes
-        for (int64_t z = 1; z + 1 < g.nz; ++z)
-            for (int64_t y = 1; y + 1 < g.ny; ++y)
-                for (int64_t x = 1; x + 1 < g.nx; ++x) {
-                    if (!hit[size_t(g.at(x, y, z))]) continue;
-                    for (int64_t dz = -1; dz <= 1; ++dz)
-                        for (int64_t dy = -1; dy <= 1; ++dy)
-                            for (int64_t dx = -1; dx <= 1; ++dx) g.cells[size_t(g.at(x + dx, y + dy, z + dz))] = 1;
-                }
-        hit.clear();
-        hit.shrink_to_fit();
-        out.voxel = voxel;
-        out.euler = euler_characteristic(g);
-        out.b0 = count_components(g, 1);
-        out.b2 = count_components(g, 0) - 1;  // the outside is one of them
-        out.b1 = out.b0 + out.b2 - out.euler;
-        // Exactly one cavity per part: extra pockets mean a doubled or noisy shell, whose tunnels
-        // may be the noise's; such a scale is not trusted.
-        if (out.b2 == out.b0 && out.b1 >= 0 && out.b1 % 2 == 0) {
-            out.genus = out.b1 / 2;
-            return out;
-        }
+        if (found.empty() || (found.size() < 2 && sizes.size() > 1)) continue;
+        std::vector<GenusEstimate> sorted = found;
+        std::stable_sort(sorted.begin(), sorted.end(), [](const GenusEstimate& a, const GenusEstimate& b) { return a.genus < b.genus; });
+        return sorted[(sorted.size() - 1) / 2];
     }
     out.genus = -1;
     return out;

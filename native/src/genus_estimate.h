@@ -1,11 +1,16 @@
 #pragma once
 // Topology from the data (issue 8): the genus of a piece of the cloud, estimated on its own, so
 // that the fill-up accepts no more handles than the data show. The samples are put in cubic
-// voxels a little larger than the sampling spacing, thickened by one voxel; when that solid is a
-// closed shell (each of its b0 parts encloses exactly one cavity: b2 = b0), it is homotopic to the surface
-// it samples, so the genus is b1 / 2, with b1 = b0 + b2 - chi (chi: Euler characteristic of the
-// union of closed voxels, b2: bounded 6-connected components of the empty voxels). Voxel sizes
-// are tried from the finest up; the first closed shell with an even b1 gives the estimate.
+// voxels a little larger than the sampling spacing, thickened (a shell); its cavities (empty
+// voxels the outside does not reach) are filled, which gives the solid the surface bounds, and
+// the solid is eroded by less than it was thickened (a closing: the noise's narrow tunnels stay
+// shut). That solid's complement is connected, so its genus is b1 = b0 - chi (chi: Euler
+// characteristic of the union of its closed voxels). Thin parts (ears, fins, tusks) only fill the
+// solid in where the shell touches itself, so they split the inside into several cavities without
+// changing it (issue 23: the elephant, genus 3, split into 66 cavities, which an estimate from the
+// shell's own Betti numbers could not use). A voxel size is trusted when every part of the solid
+// holds a cavity (an open scan leaks: none). Voxel sizes are tried from the finest up, each at
+// three jittered sizes, and the first with at least two trusted ones gives the median of them.
 #include "types.h"
 
 #include <vector>
@@ -14,13 +19,17 @@ namespace scanquad {
 
 struct GenusEstimateOptions {
     std::vector<double> scales{1.0, 1.5, 2.0, 2.5};  //!< voxel sizes tried, in sampling spacings
-    int max_cells = 128;                        //!< voxels per axis at most (coarser voxels beyond)
+    std::vector<double> jitter{0.9, 1.0, 1.1};  //!< each scale at these multiples: the median of the trusted estimates
+    int closing = 1;                            //!< voxels: thickened by 1 + this, eroded by this after the cavities are filled
+    int max_cells = 256;                        //!< voxels per axis at most (coarser voxels beyond)
     int64_t max_points = 200000;                //!< larger clouds are estimated on an even stride
 };
 
 struct GenusEstimate {
     int64_t genus = -1;   //!< -1: no closed shell at any scale (a scan with holes): unknown
-    int64_t b0 = 0, b1 = 0, b2 = 0, euler = 0;  //!< of the voxel solid at the scale used (the last tried)
+    //! Of the filled voxel solid at the scale used (the last tried): parts, tunnels (its genus),
+    //! the shell's cavities (6-connected), Euler characteristic.
+    int64_t b0 = 0, b1 = 0, b2 = 0, euler = 0;
     double voxel = 0.0;   //!< voxel size used
 };
 

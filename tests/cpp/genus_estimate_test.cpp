@@ -49,8 +49,8 @@ TEST(GenusEstimate, SphereIsGenusZero) {
     const GenusEstimate g = estimate(test::sphere(8000));
     EXPECT_EQ(g.genus, 0);
     EXPECT_EQ(g.b0, 1);
-    EXPECT_EQ(g.b2, 1);
-    EXPECT_EQ(g.euler, 2);
+    EXPECT_EQ(g.b2, 1);     // one cavity
+    EXPECT_EQ(g.euler, 1);  // the filled solid: a ball
 }
 
 TEST(GenusEstimate, CubeSurfaceIsGenusZero) { EXPECT_EQ(estimate(test::cube_surface(8000)).genus, 0); }
@@ -58,8 +58,26 @@ TEST(GenusEstimate, CubeSurfaceIsGenusZero) { EXPECT_EQ(estimate(test::cube_surf
 TEST(GenusEstimate, TorusIsGenusOne) {
     const GenusEstimate g = estimate(torus_samples(12000));
     EXPECT_EQ(g.genus, 1);
-    EXPECT_EQ(g.b1, 2);
+    EXPECT_EQ(g.b1, 1);     // the filled solid: a solid torus
     EXPECT_EQ(g.euler, 0);
+}
+
+TEST(GenusEstimate, ThinPartsThatSplitTheInsideKeepTheGenus) {
+    // A torus whose tube narrows to a thin wall at two places (as an ear or a tusk does): there
+    // the shell fills the tube, so the inside is two cavities, and the genus is still 1.
+    test::Rng rng(24);
+    std::vector<Vec3> p;
+    const double R = 1.0;
+    const auto radius = [](double u) { return 0.012 + 0.338 * std::pow(std::abs(std::sin(u)), 0.5); };
+    while (p.size() < 16000) {
+        const double u = rng.uniform(0, 2 * M_PI), v = rng.uniform(0, 2 * M_PI), r = radius(u);
+        if (rng.uniform() >= r * (R + r * std::cos(v)) / (0.35 * (R + 0.35))) continue;  // about area-uniform
+        p.emplace_back((R + r * std::cos(v)) * std::cos(u), (R + r * std::cos(v)) * std::sin(u), r * std::sin(v));
+    }
+    const GenusEstimate g = estimate(p);
+    EXPECT_EQ(g.genus, 1);
+    EXPECT_EQ(g.b0, 1);
+    EXPECT_EQ(g.b2, 2);
 }
 
 TEST(GenusEstimate, DoubleTorusIsGenusTwo) {
