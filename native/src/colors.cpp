@@ -24,6 +24,8 @@ constexpr std::ptrdiff_t kRowBlock = 1 << 16;       // rows per chunk of a pass 
 constexpr size_t kVertexBlock = 256;                // vertices per work item of a search
 constexpr std::ptrdiff_t kThreadedRows = 200000;    // fewer rows: one thread
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kOffsetBits = 7;                      // a sample's offset in its cell: 1/128ths along each axis
+constexpr uint32_t kOffsets = 1u << kOffsetBits, kOffsetMask = kOffsets - 1;
 
 // ------------------------------------------------------------------------------ reading rows
 
@@ -348,13 +350,15 @@ struct SampleCells {
     struct Sample {
         uint32_t index;  //!< row
         uint32_t code;   //!< f << 21 | z << 14 | y << 7 | x, the offsets in 1/128ths of the cell
-        int cell() const { return int(code >> 21); }
+        int cell() const { return int(code >> (3 * kOffsetBits)); }
     };
     Grid cells;                   //!< the fine grid
     MarkedCells blocks;           //!< its blocks of 8^3 cells
     std::vector<uint32_t> start;  //!< 512 #marked blocks + 1
-    //! The sorted samples' codes and rows, apart: the search reads the codes of many, the rows of few.
-    std::unique_ptr<uint32_t[]> code, index;
+    //! The sorted samples' codes and rows, apart (the search reads the codes of many, the rows of
+    //! few), in one buffer: `index` points into `code`'s, after the codes.
+    std::unique_ptr<uint32_t[]> code;
+    const uint32_t* index = nullptr;
 
     static int64_t fine(int64_t x, int64_t y, int64_t z) { return ((z & 7) * 8 + (y & 7)) * 8 + (x & 7); }
     //! [begin, end) of the samples of cell (x, y, z); empty outside the marked blocks.
@@ -366,15 +370,10 @@ struct SampleCells {
     }
 };
 
-// A sample listed by the pass over the rows, with its block's rank.
-struct Listed {
-    uint32_t block;
-    SampleCells::Sample sample;
-};
+constexpr uint32_t kNotListed = ~uint32_t(0);  // the block of a row the pass over the rows leaves out
 
-// The k nearest samples offered, and how many were offered (beyond k too).
+// The k nearest samples offered.
 struct Nearest {
-    int found = 0;
     int kept = 0;
     //! Nearest first: the squared distance's bits above the row (a distance is never negative, so
     //! its bits order as it does), so that one comparison orders by distance, then by row.
@@ -393,7 +392,6 @@ struct Nearest {
     }
     uint32_t index(int j) const { return uint32_t(key[j]); }
     void offer(float dist2, uint32_t row, int k) {
-        ++found;
         const uint64_t x = key_of(dist2, row);
         if (kept == k && !(x < key[k - 1])) return;
         int at = kept < k ? kept++ : k - 1;
@@ -498,9 +496,10 @@ private:
         // The rank of every block (-1: not marked), for the passes' lookups.
         std::vector<int32_t> rank_of(size_t(blocks.grid.cells()));
         for (size_t b = 0; b < rank_of.size(); ++b) rank_of[b] = int32_t(blocks.rank(int64_t(b)));
-        // One pass: each chunk lists its samples (block, row, code) and counts them per block.
-        std::unique_ptr<Listed[]> listed(new Listed[size_t(n)]);  // chunk c's from row c * per_chunk on
-        std::vector<size_t> listed_count(chunks, 0);
+        // One pass: each row gets its block (or kNotListed) and code, and each chunk counts its
+        // samples per block. The same buffer then holds the sorted codes and rows (as many or
+        // fewer): fresh memory costs a page fault per 4 KiB, a large part of this pass's time.
+        std::unique_ptr<uint32_t[]> listed(new uint32_t[2 * size_t(n)]);  // row i: block, code at 2 i
         std::vector<std::vector<uint32_t>> at(chunks);
         std::vector<int64_t> finite(chunks, 0);
         std::vector<std::ptrdiff_t> bad(chunks, -1);
@@ -509,10 +508,10 @@ private:
             if (check) bad[c] = first_bad_color(points_, colors_, rows_of(c).first, rows_of(c).second);
             at[c].assign(nb, 0);
             const auto [begin, end] = rows_of(c);
-            Listed* out = listed.get() + begin;
+            uint32_t* out = listed.get() + 2 * begin;
             finite[c] = points_.is_float32
-                ? list_rows<float>(begin, end, sc.cells, blocks.grid, rank_of.data(), at[c].data(), out, listed_count[c])
-                : list_rows<double>(begin, end, sc.cells, blocks.grid, rank_of.data(), at[c].data(), out, listed_count[c]);
+                ? list_rows<float>(begin, end, sc.cells, blocks.grid, rank_of.data(), at[c].data(), out)
+                : list_rows<double>(begin, end, sc.cells, blocks.grid, rank_of.data(), at[c].data(), out);
         });
         for (size_t c = 0; c < chunks; ++c)
             if (bad[c] >= 0) throw_bad_color(bad[c]);
@@ -535,14 +534,19 @@ private:
         SampleCells::Sample* samples = by_block.get();
         parallel_for(threads_, chunks, 1, [&](size_t c) {
             std::vector<uint32_t>& to = at[c];
-            const Listed* in = listed.get() + rows_of(c).first;
-            for (size_t j = 0; j < listed_count[c]; ++j) samples[to[in[j].block]++] = in[j].sample;
+            const auto [begin, end] = rows_of(c);
+            const uint32_t* in = listed.get();
+            for (std::ptrdiff_t i = begin; i < end; ++i) {
+                const uint32_t b = in[2 * i];
+                if (b != kNotListed) samples[to[b]++] = {uint32_t(i), in[2 * i + 1]};
+            }
         });
-        listed.reset();
         // Each block by cell (a stable counting sort).
         sc.start.assign(512 * nb + 1, uint32_t(total));
-        sc.code.reset(new uint32_t[total]);
-        sc.index.reset(new uint32_t[total]);
+        sc.code = std::move(listed);
+        uint32_t* code = sc.code.get();
+        uint32_t* index = code + total;
+        sc.index = index;
         parallel_for(threads_, nb, 16, [&](size_t b) {
             uint32_t count[512] = {0}, fill[512];
             for (uint32_t i = block_start[b]; i < block_start[b + 1]; ++i) ++count[samples[i].cell()];
@@ -550,37 +554,37 @@ private:
             for (uint32_t f = 0, next = block_start[b]; f < 512; next += count[f++]) start[f] = fill[f] = next;
             for (uint32_t i = block_start[b]; i < block_start[b + 1]; ++i) {
                 const uint32_t to = fill[samples[i].cell()]++;
-                sc.code[to] = samples[i].code;
-                sc.index[to] = samples[i].index;
+                code[to] = samples[i].code;
+                index[to] = samples[i].index;
             }
         });
         return sc;
     }
 
-    // The rows [begin, end) of T coordinates in a marked block of `cells` (its blocks `blocks`):
-    // listed into `out` (their count into `listed`) and counted per block into `count`; returns the
-    // number of rows with finite coordinates. Positions are taken in 1/128ths of a cell, so that
-    // the cell and the offset in it come from one conversion; the bounds test turns non-finite
-    // rows away too.
+    // The rows [begin, end) of T coordinates: for each, its block's rank and its code into `out`
+    // (two values a row; kNotListed unless it lies in a marked block of `cells`, whose blocks are
+    // `blocks`), counted per block into `count`; returns the number of rows with finite
+    // coordinates. Positions are taken in 1/kOffsets of a cell, so that the cell and the offset in
+    // it come from one conversion; the bounds test turns non-finite rows away too.
     template <typename T>
     int64_t list_rows(std::ptrdiff_t begin, std::ptrdiff_t end, const Grid& cells, const Grid& blocks,
-                      const int32_t* __restrict rank, uint32_t* __restrict count, Listed* __restrict out,
-                      size_t& listed) const {
+                      const int32_t* __restrict rank, uint32_t* __restrict count, uint32_t* __restrict out) const {
         const char* base = static_cast<const char*>(points_.data);
         const std::ptrdiff_t rs = points_.row_stride, cs = points_.col_stride;
-        const double scale = 128.0 * cells.inverse;
+        const double scale = double(kOffsets) * cells.inverse;
         const double o0 = cells.origin.x(), o1 = cells.origin.y(), o2 = cells.origin.z();
-        const double l0 = 128.0 * double(cells.dims[0]), l1 = 128.0 * double(cells.dims[1]), l2 = 128.0 * double(cells.dims[2]);
+        const double l0 = double(kOffsets) * double(cells.dims[0]), l1 = double(kOffsets) * double(cells.dims[1]),
+                     l2 = double(kOffsets) * double(cells.dims[2]);
         const uint32_t bx = uint32_t(blocks.dims[0]), by = uint32_t(blocks.dims[1]);
         int64_t outside_finite = 0, outside = 0;
-        size_t n = 0;
-        for (std::ptrdiff_t i = begin; i < end; ++i) {
+        for (std::ptrdiff_t i = begin; i < end; ++i, out += 2) {
             const char* row = base + i * rs;
             T x, y, z;
             std::memcpy(&x, row, sizeof(T));
             std::memcpy(&y, row + cs, sizeof(T));
             std::memcpy(&z, row + 2 * cs, sizeof(T));
-            // In 1/128ths of a cell (NaN fails the test too).
+            out[0] = kNotListed;
+            // In 1/kOffsets of a cell (NaN fails the test too).
             const double g0 = (double(x) - o0) * scale, g1 = (double(y) - o1) * scale, g2 = (double(z) - o2) * scale;
             if (!(g0 >= 0.0 && g0 < l0 && g1 >= 0.0 && g1 < l1 && g2 >= 0.0 && g2 < l2)) {
                 ++outside;
@@ -588,13 +592,15 @@ private:
                 continue;
             }
             const uint32_t a0 = uint32_t(g0), a1 = uint32_t(g1), a2 = uint32_t(g2);  // below 2^31: the grid is bounded
-            const int32_t b = rank[((a2 >> 10) * by + (a1 >> 10)) * bx + (a0 >> 10)];
+            constexpr int to_block = kOffsetBits + 3;
+            const int32_t b = rank[((a2 >> to_block) * by + (a1 >> to_block)) * bx + (a0 >> to_block)];
             if (b < 0) continue;
-            const uint32_t fine = ((a2 >> 7) & 7u) << 6 | ((a1 >> 7) & 7u) << 3 | ((a0 >> 7) & 7u);
+            const uint32_t fine = ((a2 >> kOffsetBits) & 7u) << 6 | ((a1 >> kOffsetBits) & 7u) << 3 | ((a0 >> kOffsetBits) & 7u);
             ++count[b];
-            out[n++] = {uint32_t(b), {uint32_t(i), fine << 21 | (a2 & 127u) << 14 | (a1 & 127u) << 7 | (a0 & 127u)}};
+            const uint32_t offset = (a2 & kOffsetMask) << (2 * kOffsetBits) | (a1 & kOffsetMask) << kOffsetBits | (a0 & kOffsetMask);
+            out[0] = uint32_t(b);
+            out[1] = fine << (3 * kOffsetBits) | offset;
         }
-        listed = n;
         return (end - begin) - outside + outside_finite;
     }
 
@@ -618,11 +624,12 @@ private:
         const int k = options_.neighbors;
         const Vec3& pv = mesh_.vertices[v];
         const Vec3f n = frame_.normals[v].cast<float>();
-        const float step = float(grid.cell / 128.0), reach2 = float(reach_ * reach_);
+        const float step = float(grid.cell / double(kOffsets)), reach2 = float(reach_ * reach_);
         float turned_away = std::numeric_limits<float>::infinity();
-        near.found = near.kept = 0;
+        near.kept = 0;
         thread_local std::vector<ShellCell> shell;
-        thread_local std::vector<float> distances;
+        thread_local std::vector<float> scratch;     // per cell: squared distances, then offsets along n
+        thread_local std::vector<uint32_t> within;   // per cell: its samples within the worst kept
         double inner2 = -1.0;
         for (double radius = first_radius_;; radius = std::min(2.0 * radius, reach_)) {
             const double r2 = radius * radius;
@@ -645,25 +652,31 @@ private:
                 const Vec3f corner =
                     (grid.origin + grid.cell * Vec3(double(c.x), double(c.y), double(c.z)) - pv).cast<float>();
                 float worst = near.kept == k ? near.d2(k - 1) : reach2;
-                // Distances first, in a loop the compiler vectorises; then the few that can count.
+                // Distances and offsets along the normal first, in a loop the compiler vectorises;
+                // then, without a branch, the few within the worst kept; then those in the band.
                 const uint32_t* in = cells.code.get() + begin;
                 const size_t m = end - begin;
-                if (distances.size() < m) distances.resize(m);
-                float* dist2 = distances.data();
+                if (scratch.size() < 2 * m) scratch.resize(2 * m), within.resize(m);
+                float* dist2 = scratch.data();
+                float* along = dist2 + m;
+                uint32_t* near_ones = within.data();
                 const float cx = corner.x() + 0.5f * step, cy = corner.y() + 0.5f * step, cz = corner.z() + 0.5f * step;
                 for (size_t j = 0; j < m; ++j) {
                     const uint32_t code = in[j];
-                    const float dx = cx + step * float(code & 127u), dy = cy + step * float((code >> 7) & 127u),
-                                dz = cz + step * float((code >> 14) & 127u);
+                    const float dx = cx + step * float(code & kOffsetMask), dy = cy + step * float((code >> kOffsetBits) & kOffsetMask),
+                                dz = cz + step * float((code >> (2 * kOffsetBits)) & kOffsetMask);
                     dist2[j] = dx * dx + dy * dy + dz * dz;
+                    along[j] = dx * n.x() + dy * n.y() + dz * n.z();
                 }
+                size_t count = 0;
                 for (size_t j = 0; j < m; ++j) {
+                    near_ones[count] = uint32_t(j);
+                    count += dist2[j] <= worst;
+                }
+                for (size_t w = 0; w < count; ++w) {
+                    const size_t j = near_ones[w];
                     if (dist2[j] > worst) continue;
-                    const uint32_t code = in[j];
-                    const float along = (cx + step * float(code & 127u)) * n.x() +
-                                        (cy + step * float((code >> 7) & 127u)) * n.y() +
-                                        (cz + step * float((code >> 14) & 127u)) * n.z();
-                    if (!(along >= lo && along <= hi)) {
+                    if (!(along[j] >= lo && along[j] <= hi)) {
                         turned_away = std::min(turned_away, dist2[j]);
                         continue;
                     }
