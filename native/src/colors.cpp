@@ -26,6 +26,10 @@ constexpr std::ptrdiff_t kThreadedRows = 200000;    // fewer rows: one thread
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kOffsetBits = 7;                      // a sample's offset in its cell: 1/128ths along each axis
 constexpr uint32_t kOffsets = 1u << kOffsetBits, kOffsetMask = kOffsets - 1;
+constexpr uint32_t kInfBits = 0x7f800000;          // the bits of a float infinity
+// The search's first shell in first radii: with 1, 28% of the vertices at 1.4M points look
+// further (the band and the noise leave fewer than 2k within it); with 1.2 the search took 7% less.
+constexpr double kFirstShell = 1.2;
 
 // ------------------------------------------------------------------------------ reading rows
 
@@ -354,6 +358,7 @@ struct SampleCells {
     };
     Grid cells;                   //!< the fine grid
     MarkedCells blocks;           //!< its blocks of 8^3 cells
+    std::vector<int32_t> rank_of; //!< per block of the grid: its rank, or -1 (at most kMaxBlocks)
     std::vector<uint32_t> start;  //!< 512 #marked blocks + 1
     //! The sorted samples' codes and rows, apart (the search reads the codes of many, the rows of
     //! few), in one buffer: `index` points into `code`'s, after the codes.
@@ -361,13 +366,6 @@ struct SampleCells {
     const uint32_t* index = nullptr;
 
     static int64_t fine(int64_t x, int64_t y, int64_t z) { return ((z & 7) * 8 + (y & 7)) * 8 + (x & 7); }
-    //! [begin, end) of the samples of cell (x, y, z); empty outside the marked blocks.
-    std::pair<uint32_t, uint32_t> of(int64_t x, int64_t y, int64_t z) const {
-        const int64_t b = blocks.rank(blocks.grid.index(x >> 3, y >> 3, z >> 3));
-        if (b < 0) return {0, 0};
-        const size_t at = size_t(512 * b + fine(x, y, z));
-        return {start[at], start[at + 1]};
-    }
 };
 
 constexpr uint32_t kNotListed = ~uint32_t(0);  // the block of a row the pass over the rows leaves out
@@ -376,35 +374,43 @@ constexpr uint32_t kNotListed = ~uint32_t(0);  // the block of a row the pass ov
 struct Nearest {
     int kept = 0;
     //! Nearest first: the squared distance's bits above the row (a distance is never negative, so
-    //! its bits order as it does), so that one comparison orders by distance, then by row.
+    //! its bits order as it does), so that one comparison orders by distance, then by row; unused
+    //! places hold ~0, past every distance.
     uint64_t key[kMaxNeighbors];
 
-    static uint64_t key_of(float dist2, uint32_t row) {
-        uint32_t bits;
-        std::memcpy(&bits, &dist2, 4);
-        return uint64_t(bits) << 32 | row;
-    }
-    float d2(int j) const {
-        const uint32_t bits = uint32_t(key[j] >> 32);
+    static float as_float(uint32_t bits) {
         float d;
         std::memcpy(&d, &bits, 4);
         return d;
     }
+    float d2(int j) const { return as_float(uint32_t(key[j] >> 32)); }
     uint32_t index(int j) const { return uint32_t(key[j]); }
-    void offer(float dist2, uint32_t row, int k) {
-        const uint64_t x = key_of(dist2, row);
-        if (kept == k && !(x < key[k - 1])) return;
-        int at = kept < k ? kept++ : k - 1;
-        for (; at > 0 && x < key[at - 1]; --at) key[at] = key[at - 1];
-        key[at] = x;
+    void clear(int k) { std::fill(key, key + k, ~uint64_t(0)); }
+    bool full(int k) const { return key[k - 1] != ~uint64_t(0); }
+    //! The bits of the k-th nearest distance (all ones until k are kept).
+    uint32_t worst(int k) const { return uint32_t(key[k - 1] >> 32); }
+    //! Puts x in its place (none when it is not among the k nearest), without a branch.
+    void insert(uint64_t x, int k) {
+        if (k == 8) return insert<8>(x);  // the default, unrolled
+        for (int at = k - 1; at > 0; --at) key[at] = larger(key[at - 1], smaller(x, key[at]));
+        key[0] = smaller(x, key[0]);
     }
+    template <int K>
+    void insert(uint64_t x) {
+        for (int at = K - 1; at > 0; --at) key[at] = larger(key[at - 1], smaller(x, key[at]));
+        key[0] = smaller(x, key[0]);
+    }
+    // Values, not std::min's references: the compiler selects them without a branch.
+    static uint64_t smaller(uint64_t a, uint64_t b) { return a < b ? a : b; }
+    static uint64_t larger(uint64_t a, uint64_t b) { return a > b ? a : b; }
+    void finish(int k) { kept = int(std::find(key, key + k, ~uint64_t(0)) - key); }
 };
 
 // A cell of a search shell: its squared distance and its samples.
 struct ShellCell {
     double d2;
     uint32_t begin, end;  //!< its samples
-    int64_t x, y, z;
+    int32_t x, y, z;      //!< below 2^24
 };
 
 // Calls cell(x, y, z) for the cells of `grid` that reach within `radius` of p.
@@ -493,8 +499,9 @@ private:
             const std::ptrdiff_t begin = std::min(n, std::ptrdiff_t(c) * per_chunk);
             return std::make_pair(begin, std::min(n, begin + per_chunk));
         };
-        // The rank of every block (-1: not marked), for the passes' lookups.
-        std::vector<int32_t> rank_of(size_t(blocks.grid.cells()));
+        // The rank of every block (-1: not marked), for the passes' and the search's lookups.
+        std::vector<int32_t>& rank_of = sc.rank_of;
+        rank_of.resize(size_t(blocks.grid.cells()));
         for (size_t b = 0; b < rank_of.size(); ++b) rank_of[b] = int32_t(blocks.rank(int64_t(b)));
         // One pass: each row gets its block (or kNotListed) and code, and each chunk counts its
         // samples per block. The same buffer then holds the sorted codes and rows (as many or
@@ -615,58 +622,96 @@ private:
                            "); divide 0-255 colours by 255 (or pass them as uint8) and replace NaN");
     }
 
+    // The cells within `radius` of p that hold samples, into `shell`, nearest first. Their
+    // distances are Grid::distance2's (the same sums) from each axis's part, computed once per
+    // slab; a block's rank is looked up once for its cells in a row.
+    static void list_shell(const SampleCells& cells, const Vec3& p, double radius, std::vector<ShellCell>& shell) {
+        const Grid& grid = cells.cells;
+        const Grid& blocks = cells.blocks.grid;
+        const double r2 = radius * radius;
+        thread_local std::vector<double> out2[3];  // per axis: the squared distance from p to each slab of the box
+        int64_t lo[3], hi[3];
+        grid.range(p, radius, lo, hi);
+        for (int a = 0; a < 3; ++a) {
+            out2[a].resize(size_t(hi[a] - lo[a] + 1));
+            for (int64_t c = lo[a]; c <= hi[a]; ++c) {
+                const double low = grid.origin[a] + double(c) * grid.cell;
+                const double out = std::max({low - p[a], p[a] - low - grid.cell, 0.0});
+                out2[a][size_t(c - lo[a])] = out * out;
+            }
+        }
+        shell.clear();
+        for (int64_t z = lo[2]; z <= hi[2]; ++z) {
+            const double dz2 = out2[2][size_t(z - lo[2])];
+            if (!(dz2 <= r2)) continue;  // sums of squares only grow, rounded too
+            for (int64_t y = lo[1]; y <= hi[1]; ++y) {
+                const double dy2 = out2[1][size_t(y - lo[1])];
+                if (!(dy2 <= r2)) continue;
+                int64_t block = -1, rank = -1;
+                for (int64_t x = lo[0]; x <= hi[0]; ++x) {
+                    const double d2 = (out2[0][size_t(x - lo[0])] + dy2) + dz2;
+                    if (!(d2 <= r2)) continue;
+                    const int64_t b = blocks.index(x >> 3, y >> 3, z >> 3);
+                    if (b != block) block = b, rank = cells.rank_of[size_t(b)];
+                    if (rank < 0) continue;
+                    const size_t at = size_t(512 * rank + SampleCells::fine(x, y, z));
+                    const uint32_t begin = cells.start[at], end = cells.start[at + 1];
+                    if (begin != end) shell.push_back({d2, begin, end, int32_t(x), int32_t(y), int32_t(z)});
+                }
+            }
+        }
+        for (size_t a = 1; a < shell.size(); ++a)  // nearest first (a few cells: insertion)
+            for (size_t b = a; b > 0 && shell[b].d2 < shell[b - 1].d2; --b) std::swap(shell[b], shell[b - 1]);
+    }
+
     // One vertex's k nearest samples within the reach and [lo, hi] along its normal, into `near`:
-    // the cells in shells (within the first radius, then twice that, up to the reach), each shell
-    // nearest cell first, until k are found nearer than every cell left. Sets `kept_out` when the
-    // band turned away a sample nearer than the farthest kept.
+    // those within the first shell, else within twice that, and so on up to the reach, until k
+    // lie within one (fewer when fewer lie within the reach). A radius's cells are taken nearest
+    // first until one lies beyond the k-th nearest kept. Sets `kept_out` when the band turned
+    // away a sample nearer than the farthest kept.
     void nearest(const SampleCells& cells, size_t v, float lo, float hi, Nearest& near, bool& kept_out) const {
         const Grid& grid = cells.cells;
         const int k = options_.neighbors;
         const Vec3& pv = mesh_.vertices[v];
         const Vec3f n = frame_.normals[v].cast<float>();
         const float step = float(grid.cell / double(kOffsets)), reach2 = float(reach_ * reach_);
-        float turned_away = std::numeric_limits<float>::infinity();
-        near.kept = 0;
+        // The nearest the band turned away, as a float's bits (they order as it does, for it is
+        // never negative); the test at the end needs only those nearer than the k-th.
+        uint32_t turned_away = kInfBits;
         thread_local std::vector<ShellCell> shell;
-        thread_local std::vector<float> scratch;     // per cell: squared distances, then offsets along n
-        thread_local std::vector<uint32_t> within;   // per cell: its samples within the worst kept
-        double inner2 = -1.0;
-        for (double radius = first_radius_;; radius = std::min(2.0 * radius, reach_)) {
+        thread_local std::vector<uint32_t> scratch;  // per cell: squared distances' bits, then those within the worst
+        for (double radius = std::min(kFirstShell * first_radius_, reach_);; radius = std::min(2.0 * radius, reach_)) {
+            const bool last = radius >= reach_;
             const double r2 = radius * radius;
-            shell.clear();
-            int64_t lo_c[3], hi_c[3];
-            grid.range(pv, radius, lo_c, hi_c);
-            for (int64_t z = lo_c[2]; z <= hi_c[2]; ++z)
-                for (int64_t y = lo_c[1]; y <= hi_c[1]; ++y)
-                    for (int64_t x = lo_c[0]; x <= hi_c[0]; ++x) {
-                        const double d2 = grid.distance2(pv, x, y, z);
-                        if (!(d2 > inner2 && d2 <= r2)) continue;
-                        const auto [begin, end] = cells.of(x, y, z);
-                        if (begin != end) shell.push_back({d2, begin, end, x, y, z});
-                    }
-            for (size_t a = 1; a < shell.size(); ++a)  // nearest first (a few cells: insertion)
-                for (size_t b = a; b > 0 && shell[b].d2 < shell[b - 1].d2; --b) std::swap(shell[b], shell[b - 1]);
+            list_shell(cells, pv, radius, shell);
+            // Only samples within the radius (in float, the largest at most r2, as the cells' test
+            // in double; in the last, the squared reach in float): most vertices find k within the
+            // first, and those beyond it would only be offered to be pushed out.
+            float bound = last ? reach2 : float(r2);
+            if (!last && double(bound) > r2) bound = std::nextafter(bound, 0.0f);
+            uint32_t bound_bits;
+            std::memcpy(&bound_bits, &bound, 4);
+            near.clear(k);
             for (const ShellCell& c : shell) {
-                if (near.kept == k && c.d2 > double(near.d2(k - 1))) break;
+                const uint32_t worst = std::min(bound_bits, near.worst(k));
+                if (near.full(k) && c.d2 > double(Nearest::as_float(worst))) break;
                 const uint32_t begin = c.begin, end = c.end;
                 const Vec3f corner =
                     (grid.origin + grid.cell * Vec3(double(c.x), double(c.y), double(c.z)) - pv).cast<float>();
-                float worst = near.kept == k ? near.d2(k - 1) : reach2;
-                // Distances and offsets along the normal first, in a loop the compiler vectorises;
-                // then, without a branch, the few within the worst kept; then those in the band.
+                // Distances first, in a loop the compiler vectorises; then, without a branch, the
+                // few within the worst kept; then those in the band go in (no branch either).
                 const uint32_t* in = cells.code.get() + begin;
                 const size_t m = end - begin;
-                if (scratch.size() < 2 * m) scratch.resize(2 * m), within.resize(m);
-                float* dist2 = scratch.data();
-                float* along = dist2 + m;
-                uint32_t* near_ones = within.data();
+                if (scratch.size() < 2 * m) scratch.resize(2 * m);
+                uint32_t* dist2 = scratch.data();
+                uint32_t* near_ones = dist2 + m;
                 const float cx = corner.x() + 0.5f * step, cy = corner.y() + 0.5f * step, cz = corner.z() + 0.5f * step;
                 for (size_t j = 0; j < m; ++j) {
                     const uint32_t code = in[j];
                     const float dx = cx + step * float(code & kOffsetMask), dy = cy + step * float((code >> kOffsetBits) & kOffsetMask),
                                 dz = cz + step * float((code >> (2 * kOffsetBits)) & kOffsetMask);
-                    dist2[j] = dx * dx + dy * dy + dz * dz;
-                    along[j] = dx * n.x() + dy * n.y() + dz * n.z();
+                    const float d2 = dx * dx + dy * dy + dz * dz;
+                    std::memcpy(&dist2[j], &d2, 4);
                 }
                 size_t count = 0;
                 for (size_t j = 0; j < m; ++j) {
@@ -675,20 +720,19 @@ private:
                 }
                 for (size_t w = 0; w < count; ++w) {
                     const size_t j = near_ones[w];
-                    if (dist2[j] > worst) continue;
-                    if (!(along[j] >= lo && along[j] <= hi)) {
-                        turned_away = std::min(turned_away, dist2[j]);
-                        continue;
-                    }
-                    near.offer(dist2[j], cells.index[begin + j], k);
-                    if (near.kept == k) worst = near.d2(k - 1);
+                    const uint32_t code = in[j];
+                    const float dx = cx + step * float(code & kOffsetMask), dy = cy + step * float((code >> kOffsetBits) & kOffsetMask),
+                                dz = cz + step * float((code >> (2 * kOffsetBits)) & kOffsetMask);
+                    const float a = dx * n.x() + dy * n.y() + dz * n.z();
+                    const bool in_band = (a >= lo) & (a <= hi);
+                    turned_away = std::min(turned_away, in_band ? uint32_t(kInfBits) : dist2[j]);
+                    near.insert(in_band ? uint64_t(dist2[j]) << 32 | cells.index[begin + j] : ~uint64_t(0), k);
                 }
             }
-            if (near.kept == k && double(near.d2(k - 1)) <= r2) break;
-            if (radius >= reach_) break;
-            inner2 = r2;
+            if (near.full(k) || last) break;
         }
-        kept_out = near.kept > 0 && turned_away < near.d2(near.kept - 1);
+        near.finish(k);
+        kept_out = near.kept > 0 && turned_away < near.worst(near.kept);
     }
 
     // Each vertex: its k nearest samples on its side within the reach (if it finds any). When its

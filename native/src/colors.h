@@ -16,12 +16,12 @@
 // Search. The first radius holds about twice `neighbors` samples at the cloud's mean density (the
 // samples per unit of the mesh's area); the reach is `radii` radii, each twice the last (at least
 // half a mean edge length). A vertex takes its `neighbors` nearest samples on its side within the
-// reach, looking in shells of cells out to the first radius, then twice that, and so on, nearest
-// cell first, until it has found them nearer than every cell left (fewer when fewer lie within the
-// reach). A vertex that finds none (vertices the fill-up laid across a hole, far from every
-// sample) takes the mean colour of its coloured edge neighbours, ring after ring. Rows with a
-// non-finite coordinate are skipped with their colours, and samples beyond the reach of every
-// vertex (debris that topology="auto" dropped, say) never count.
+// reach, looking within 1.2 first radii, else within twice that, and so on, nearest cell first,
+// until it has found them within one (fewer when fewer lie within the reach). A vertex that finds
+// none (vertices the fill-up laid across a hole, far from every sample) takes the mean colour of
+// its coloured edge neighbours, ring after ring. Rows with a non-finite coordinate are skipped
+// with their colours, and samples beyond the reach of every vertex (debris that topology="auto"
+// dropped, say) never count.
 //
 // Cost. The samples are never put in a full index: one pass over them lists those within the
 // reach of a vertex (a lookup in a small table of blocks of cells), and a counting sort in two
