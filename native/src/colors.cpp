@@ -24,6 +24,12 @@ constexpr std::ptrdiff_t kRowBlock = 1 << 16;       // rows per chunk of a pass 
 constexpr size_t kVertexBlock = 256;                // vertices per work item of a search
 constexpr std::ptrdiff_t kThreadedRows = 200000;    // fewer rows: one thread
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kOffsetBits = 7;                      // a sample's offset in its cell: 1/128ths along each axis
+constexpr uint32_t kOffsets = 1u << kOffsetBits, kOffsetMask = kOffsets - 1;
+constexpr uint32_t kInfBits = 0x7f800000;          // the bits of a float infinity
+// The search's first shell in first radii: with 1, 28% of the vertices at 1.4M points look
+// further (the band and the noise leave fewer than 2k within it); with 1.2 the search took 7% less.
+constexpr double kFirstShell = 1.2;
 
 // ------------------------------------------------------------------------------ reading rows
 
@@ -348,65 +354,63 @@ struct SampleCells {
     struct Sample {
         uint32_t index;  //!< row
         uint32_t code;   //!< f << 21 | z << 14 | y << 7 | x, the offsets in 1/128ths of the cell
-        int cell() const { return int(code >> 21); }
+        int cell() const { return int(code >> (3 * kOffsetBits)); }
     };
     Grid cells;                   //!< the fine grid
     MarkedCells blocks;           //!< its blocks of 8^3 cells
+    std::vector<int32_t> rank_of; //!< per block of the grid: its rank, or -1 (at most kMaxBlocks)
     std::vector<uint32_t> start;  //!< 512 #marked blocks + 1
-    //! The sorted samples' codes and rows, apart: the search reads the codes of many, the rows of few.
-    std::unique_ptr<uint32_t[]> code, index;
+    //! The sorted samples' codes and rows, apart (the search reads the codes of many, the rows of
+    //! few), in one buffer: `index` points into `code`'s, after the codes.
+    std::unique_ptr<uint32_t[]> code;
+    const uint32_t* index = nullptr;
 
     static int64_t fine(int64_t x, int64_t y, int64_t z) { return ((z & 7) * 8 + (y & 7)) * 8 + (x & 7); }
-    //! [begin, end) of the samples of cell (x, y, z); empty outside the marked blocks.
-    std::pair<uint32_t, uint32_t> of(int64_t x, int64_t y, int64_t z) const {
-        const int64_t b = blocks.rank(blocks.grid.index(x >> 3, y >> 3, z >> 3));
-        if (b < 0) return {0, 0};
-        const size_t at = size_t(512 * b + fine(x, y, z));
-        return {start[at], start[at + 1]};
-    }
 };
 
-// A sample listed by the pass over the rows, with its block's rank.
-struct Listed {
-    uint32_t block;
-    SampleCells::Sample sample;
-};
+constexpr uint32_t kNotListed = ~uint32_t(0);  // the block of a row the pass over the rows leaves out
 
-// The k nearest samples offered, and how many were offered (beyond k too).
+// The k nearest samples offered.
 struct Nearest {
-    int found = 0;
     int kept = 0;
     //! Nearest first: the squared distance's bits above the row (a distance is never negative, so
-    //! its bits order as it does), so that one comparison orders by distance, then by row.
+    //! its bits order as it does), so that one comparison orders by distance, then by row; unused
+    //! places hold ~0, past every distance.
     uint64_t key[kMaxNeighbors];
 
-    static uint64_t key_of(float dist2, uint32_t row) {
-        uint32_t bits;
-        std::memcpy(&bits, &dist2, 4);
-        return uint64_t(bits) << 32 | row;
-    }
-    float d2(int j) const {
-        const uint32_t bits = uint32_t(key[j] >> 32);
+    static float as_float(uint32_t bits) {
         float d;
         std::memcpy(&d, &bits, 4);
         return d;
     }
+    float d2(int j) const { return as_float(uint32_t(key[j] >> 32)); }
     uint32_t index(int j) const { return uint32_t(key[j]); }
-    void offer(float dist2, uint32_t row, int k) {
-        ++found;
-        const uint64_t x = key_of(dist2, row);
-        if (kept == k && !(x < key[k - 1])) return;
-        int at = kept < k ? kept++ : k - 1;
-        for (; at > 0 && x < key[at - 1]; --at) key[at] = key[at - 1];
-        key[at] = x;
+    void clear(int k) { std::fill(key, key + k, ~uint64_t(0)); }
+    bool full(int k) const { return key[k - 1] != ~uint64_t(0); }
+    //! The bits of the k-th nearest distance (all ones until k are kept).
+    uint32_t worst(int k) const { return uint32_t(key[k - 1] >> 32); }
+    //! Puts x in its place (none when it is not among the k nearest), without a branch.
+    void insert(uint64_t x, int k) {
+        if (k == 8) return insert<8>(x);  // the default, unrolled
+        for (int at = k - 1; at > 0; --at) key[at] = larger(key[at - 1], smaller(x, key[at]));
+        key[0] = smaller(x, key[0]);
     }
+    template <int K>
+    void insert(uint64_t x) {
+        for (int at = K - 1; at > 0; --at) key[at] = larger(key[at - 1], smaller(x, key[at]));
+        key[0] = smaller(x, key[0]);
+    }
+    // Values, not std::min's references: the compiler selects them without a branch.
+    static uint64_t smaller(uint64_t a, uint64_t b) { return a < b ? a : b; }
+    static uint64_t larger(uint64_t a, uint64_t b) { return a > b ? a : b; }
+    void finish(int k) { kept = int(std::find(key, key + k, ~uint64_t(0)) - key); }
 };
 
 // A cell of a search shell: its squared distance and its samples.
 struct ShellCell {
     double d2;
     uint32_t begin, end;  //!< its samples
-    int64_t x, y, z;
+    int32_t x, y, z;      //!< below 2^24
 };
 
 // Calls cell(x, y, z) for the cells of `grid` that reach within `radius` of p.
@@ -495,12 +499,14 @@ private:
             const std::ptrdiff_t begin = std::min(n, std::ptrdiff_t(c) * per_chunk);
             return std::make_pair(begin, std::min(n, begin + per_chunk));
         };
-        // The rank of every block (-1: not marked), for the passes' lookups.
-        std::vector<int32_t> rank_of(size_t(blocks.grid.cells()));
+        // The rank of every block (-1: not marked), for the passes' and the search's lookups.
+        std::vector<int32_t>& rank_of = sc.rank_of;
+        rank_of.resize(size_t(blocks.grid.cells()));
         for (size_t b = 0; b < rank_of.size(); ++b) rank_of[b] = int32_t(blocks.rank(int64_t(b)));
-        // One pass: each chunk lists its samples (block, row, code) and counts them per block.
-        std::unique_ptr<Listed[]> listed(new Listed[size_t(n)]);  // chunk c's from row c * per_chunk on
-        std::vector<size_t> listed_count(chunks, 0);
+        // One pass: each row gets its block (or kNotListed) and code, and each chunk counts its
+        // samples per block. The same buffer then holds the sorted codes and rows (as many or
+        // fewer): fresh memory costs a page fault per 4 KiB, a large part of this pass's time.
+        std::unique_ptr<uint32_t[]> listed(new uint32_t[2 * size_t(n)]);  // row i: block, code at 2 i
         std::vector<std::vector<uint32_t>> at(chunks);
         std::vector<int64_t> finite(chunks, 0);
         std::vector<std::ptrdiff_t> bad(chunks, -1);
@@ -509,10 +515,10 @@ private:
             if (check) bad[c] = first_bad_color(points_, colors_, rows_of(c).first, rows_of(c).second);
             at[c].assign(nb, 0);
             const auto [begin, end] = rows_of(c);
-            Listed* out = listed.get() + begin;
+            uint32_t* out = listed.get() + 2 * begin;
             finite[c] = points_.is_float32
-                ? list_rows<float>(begin, end, sc.cells, blocks.grid, rank_of.data(), at[c].data(), out, listed_count[c])
-                : list_rows<double>(begin, end, sc.cells, blocks.grid, rank_of.data(), at[c].data(), out, listed_count[c]);
+                ? list_rows<float>(begin, end, sc.cells, blocks.grid, rank_of.data(), at[c].data(), out)
+                : list_rows<double>(begin, end, sc.cells, blocks.grid, rank_of.data(), at[c].data(), out);
         });
         for (size_t c = 0; c < chunks; ++c)
             if (bad[c] >= 0) throw_bad_color(bad[c]);
@@ -535,14 +541,19 @@ private:
         SampleCells::Sample* samples = by_block.get();
         parallel_for(threads_, chunks, 1, [&](size_t c) {
             std::vector<uint32_t>& to = at[c];
-            const Listed* in = listed.get() + rows_of(c).first;
-            for (size_t j = 0; j < listed_count[c]; ++j) samples[to[in[j].block]++] = in[j].sample;
+            const auto [begin, end] = rows_of(c);
+            const uint32_t* in = listed.get();
+            for (std::ptrdiff_t i = begin; i < end; ++i) {
+                const uint32_t b = in[2 * i];
+                if (b != kNotListed) samples[to[b]++] = {uint32_t(i), in[2 * i + 1]};
+            }
         });
-        listed.reset();
         // Each block by cell (a stable counting sort).
         sc.start.assign(512 * nb + 1, uint32_t(total));
-        sc.code.reset(new uint32_t[total]);
-        sc.index.reset(new uint32_t[total]);
+        sc.code = std::move(listed);
+        uint32_t* code = sc.code.get();
+        uint32_t* index = code + total;
+        sc.index = index;
         parallel_for(threads_, nb, 16, [&](size_t b) {
             uint32_t count[512] = {0}, fill[512];
             for (uint32_t i = block_start[b]; i < block_start[b + 1]; ++i) ++count[samples[i].cell()];
@@ -550,37 +561,37 @@ private:
             for (uint32_t f = 0, next = block_start[b]; f < 512; next += count[f++]) start[f] = fill[f] = next;
             for (uint32_t i = block_start[b]; i < block_start[b + 1]; ++i) {
                 const uint32_t to = fill[samples[i].cell()]++;
-                sc.code[to] = samples[i].code;
-                sc.index[to] = samples[i].index;
+                code[to] = samples[i].code;
+                index[to] = samples[i].index;
             }
         });
         return sc;
     }
 
-    // The rows [begin, end) of T coordinates in a marked block of `cells` (its blocks `blocks`):
-    // listed into `out` (their count into `listed`) and counted per block into `count`; returns the
-    // number of rows with finite coordinates. Positions are taken in 1/128ths of a cell, so that
-    // the cell and the offset in it come from one conversion; the bounds test turns non-finite
-    // rows away too.
+    // The rows [begin, end) of T coordinates: for each, its block's rank and its code into `out`
+    // (two values a row; kNotListed unless it lies in a marked block of `cells`, whose blocks are
+    // `blocks`), counted per block into `count`; returns the number of rows with finite
+    // coordinates. Positions are taken in 1/kOffsets of a cell, so that the cell and the offset in
+    // it come from one conversion; the bounds test turns non-finite rows away too.
     template <typename T>
     int64_t list_rows(std::ptrdiff_t begin, std::ptrdiff_t end, const Grid& cells, const Grid& blocks,
-                      const int32_t* __restrict rank, uint32_t* __restrict count, Listed* __restrict out,
-                      size_t& listed) const {
+                      const int32_t* __restrict rank, uint32_t* __restrict count, uint32_t* __restrict out) const {
         const char* base = static_cast<const char*>(points_.data);
         const std::ptrdiff_t rs = points_.row_stride, cs = points_.col_stride;
-        const double scale = 128.0 * cells.inverse;
+        const double scale = double(kOffsets) * cells.inverse;
         const double o0 = cells.origin.x(), o1 = cells.origin.y(), o2 = cells.origin.z();
-        const double l0 = 128.0 * double(cells.dims[0]), l1 = 128.0 * double(cells.dims[1]), l2 = 128.0 * double(cells.dims[2]);
+        const double l0 = double(kOffsets) * double(cells.dims[0]), l1 = double(kOffsets) * double(cells.dims[1]),
+                     l2 = double(kOffsets) * double(cells.dims[2]);
         const uint32_t bx = uint32_t(blocks.dims[0]), by = uint32_t(blocks.dims[1]);
         int64_t outside_finite = 0, outside = 0;
-        size_t n = 0;
-        for (std::ptrdiff_t i = begin; i < end; ++i) {
+        for (std::ptrdiff_t i = begin; i < end; ++i, out += 2) {
             const char* row = base + i * rs;
             T x, y, z;
             std::memcpy(&x, row, sizeof(T));
             std::memcpy(&y, row + cs, sizeof(T));
             std::memcpy(&z, row + 2 * cs, sizeof(T));
-            // In 1/128ths of a cell (NaN fails the test too).
+            out[0] = kNotListed;
+            // In 1/kOffsets of a cell (NaN fails the test too).
             const double g0 = (double(x) - o0) * scale, g1 = (double(y) - o1) * scale, g2 = (double(z) - o2) * scale;
             if (!(g0 >= 0.0 && g0 < l0 && g1 >= 0.0 && g1 < l1 && g2 >= 0.0 && g2 < l2)) {
                 ++outside;
@@ -588,13 +599,15 @@ private:
                 continue;
             }
             const uint32_t a0 = uint32_t(g0), a1 = uint32_t(g1), a2 = uint32_t(g2);  // below 2^31: the grid is bounded
-            const int32_t b = rank[((a2 >> 10) * by + (a1 >> 10)) * bx + (a0 >> 10)];
+            constexpr int to_block = kOffsetBits + 3;
+            const int32_t b = rank[((a2 >> to_block) * by + (a1 >> to_block)) * bx + (a0 >> to_block)];
             if (b < 0) continue;
-            const uint32_t fine = ((a2 >> 7) & 7u) << 6 | ((a1 >> 7) & 7u) << 3 | ((a0 >> 7) & 7u);
+            const uint32_t fine = ((a2 >> kOffsetBits) & 7u) << 6 | ((a1 >> kOffsetBits) & 7u) << 3 | ((a0 >> kOffsetBits) & 7u);
             ++count[b];
-            out[n++] = {uint32_t(b), {uint32_t(i), fine << 21 | (a2 & 127u) << 14 | (a1 & 127u) << 7 | (a0 & 127u)}};
+            const uint32_t offset = (a2 & kOffsetMask) << (2 * kOffsetBits) | (a1 & kOffsetMask) << kOffsetBits | (a0 & kOffsetMask);
+            out[0] = uint32_t(b);
+            out[1] = fine << (3 * kOffsetBits) | offset;
         }
-        listed = n;
         return (end - begin) - outside + outside_finite;
     }
 
@@ -609,73 +622,117 @@ private:
                            "); divide 0-255 colours by 255 (or pass them as uint8) and replace NaN");
     }
 
+    // The cells within `radius` of p that hold samples, into `shell`, nearest first. Their
+    // distances are Grid::distance2's (the same sums) from each axis's part, computed once per
+    // slab; a block's rank is looked up once for its cells in a row.
+    static void list_shell(const SampleCells& cells, const Vec3& p, double radius, std::vector<ShellCell>& shell) {
+        const Grid& grid = cells.cells;
+        const Grid& blocks = cells.blocks.grid;
+        const double r2 = radius * radius;
+        thread_local std::vector<double> out2[3];  // per axis: the squared distance from p to each slab of the box
+        int64_t lo[3], hi[3];
+        grid.range(p, radius, lo, hi);
+        for (int a = 0; a < 3; ++a) {
+            out2[a].resize(size_t(hi[a] - lo[a] + 1));
+            for (int64_t c = lo[a]; c <= hi[a]; ++c) {
+                const double low = grid.origin[a] + double(c) * grid.cell;
+                const double out = std::max({low - p[a], p[a] - low - grid.cell, 0.0});
+                out2[a][size_t(c - lo[a])] = out * out;
+            }
+        }
+        shell.clear();
+        for (int64_t z = lo[2]; z <= hi[2]; ++z) {
+            const double dz2 = out2[2][size_t(z - lo[2])];
+            if (!(dz2 <= r2)) continue;  // sums of squares only grow, rounded too
+            for (int64_t y = lo[1]; y <= hi[1]; ++y) {
+                const double dy2 = out2[1][size_t(y - lo[1])];
+                if (!(dy2 <= r2)) continue;
+                int64_t block = -1, rank = -1;
+                for (int64_t x = lo[0]; x <= hi[0]; ++x) {
+                    const double d2 = (out2[0][size_t(x - lo[0])] + dy2) + dz2;
+                    if (!(d2 <= r2)) continue;
+                    const int64_t b = blocks.index(x >> 3, y >> 3, z >> 3);
+                    if (b != block) block = b, rank = cells.rank_of[size_t(b)];
+                    if (rank < 0) continue;
+                    const size_t at = size_t(512 * rank + SampleCells::fine(x, y, z));
+                    const uint32_t begin = cells.start[at], end = cells.start[at + 1];
+                    if (begin != end) shell.push_back({d2, begin, end, int32_t(x), int32_t(y), int32_t(z)});
+                }
+            }
+        }
+        for (size_t a = 1; a < shell.size(); ++a)  // nearest first (a few cells: insertion)
+            for (size_t b = a; b > 0 && shell[b].d2 < shell[b - 1].d2; --b) std::swap(shell[b], shell[b - 1]);
+    }
+
     // One vertex's k nearest samples within the reach and [lo, hi] along its normal, into `near`:
-    // the cells in shells (within the first radius, then twice that, up to the reach), each shell
-    // nearest cell first, until k are found nearer than every cell left. Sets `kept_out` when the
-    // band turned away a sample nearer than the farthest kept.
+    // those within the first shell, else within twice that, and so on up to the reach, until k
+    // lie within one (fewer when fewer lie within the reach). A radius's cells are taken nearest
+    // first until one lies beyond the k-th nearest kept. Sets `kept_out` when the band turned
+    // away a sample nearer than the farthest kept.
     void nearest(const SampleCells& cells, size_t v, float lo, float hi, Nearest& near, bool& kept_out) const {
         const Grid& grid = cells.cells;
         const int k = options_.neighbors;
         const Vec3& pv = mesh_.vertices[v];
         const Vec3f n = frame_.normals[v].cast<float>();
-        const float step = float(grid.cell / 128.0), reach2 = float(reach_ * reach_);
-        float turned_away = std::numeric_limits<float>::infinity();
-        near.found = near.kept = 0;
+        const float step = float(grid.cell / double(kOffsets)), reach2 = float(reach_ * reach_);
+        // The nearest the band turned away, as a float's bits (they order as it does, for it is
+        // never negative); the test at the end needs only those nearer than the k-th.
+        uint32_t turned_away = kInfBits;
         thread_local std::vector<ShellCell> shell;
-        thread_local std::vector<float> distances;
-        double inner2 = -1.0;
-        for (double radius = first_radius_;; radius = std::min(2.0 * radius, reach_)) {
+        thread_local std::vector<uint32_t> scratch;  // per cell: squared distances' bits, then those within the worst
+        for (double radius = std::min(kFirstShell * first_radius_, reach_);; radius = std::min(2.0 * radius, reach_)) {
+            const bool last = radius >= reach_;
             const double r2 = radius * radius;
-            shell.clear();
-            int64_t lo_c[3], hi_c[3];
-            grid.range(pv, radius, lo_c, hi_c);
-            for (int64_t z = lo_c[2]; z <= hi_c[2]; ++z)
-                for (int64_t y = lo_c[1]; y <= hi_c[1]; ++y)
-                    for (int64_t x = lo_c[0]; x <= hi_c[0]; ++x) {
-                        const double d2 = grid.distance2(pv, x, y, z);
-                        if (!(d2 > inner2 && d2 <= r2)) continue;
-                        const auto [begin, end] = cells.of(x, y, z);
-                        if (begin != end) shell.push_back({d2, begin, end, x, y, z});
-                    }
-            for (size_t a = 1; a < shell.size(); ++a)  // nearest first (a few cells: insertion)
-                for (size_t b = a; b > 0 && shell[b].d2 < shell[b - 1].d2; --b) std::swap(shell[b], shell[b - 1]);
+            list_shell(cells, pv, radius, shell);
+            // Only samples within the radius (in float, the largest at most r2, as the cells' test
+            // in double; in the last, the squared reach in float): most vertices find k within the
+            // first, and those beyond it would only be offered to be pushed out.
+            float bound = last ? reach2 : float(r2);
+            if (!last && double(bound) > r2) bound = std::nextafter(bound, 0.0f);
+            uint32_t bound_bits;
+            std::memcpy(&bound_bits, &bound, 4);
+            near.clear(k);
             for (const ShellCell& c : shell) {
-                if (near.kept == k && c.d2 > double(near.d2(k - 1))) break;
+                const uint32_t worst = std::min(bound_bits, near.worst(k));
+                if (near.full(k) && c.d2 > double(Nearest::as_float(worst))) break;
                 const uint32_t begin = c.begin, end = c.end;
                 const Vec3f corner =
                     (grid.origin + grid.cell * Vec3(double(c.x), double(c.y), double(c.z)) - pv).cast<float>();
-                float worst = near.kept == k ? near.d2(k - 1) : reach2;
-                // Distances first, in a loop the compiler vectorises; then the few that can count.
+                // Distances first, in a loop the compiler vectorises; then, without a branch, the
+                // few within the worst kept; then those in the band go in (no branch either).
                 const uint32_t* in = cells.code.get() + begin;
                 const size_t m = end - begin;
-                if (distances.size() < m) distances.resize(m);
-                float* dist2 = distances.data();
+                if (scratch.size() < 2 * m) scratch.resize(2 * m);
+                uint32_t* dist2 = scratch.data();
+                uint32_t* near_ones = dist2 + m;
                 const float cx = corner.x() + 0.5f * step, cy = corner.y() + 0.5f * step, cz = corner.z() + 0.5f * step;
                 for (size_t j = 0; j < m; ++j) {
                     const uint32_t code = in[j];
-                    const float dx = cx + step * float(code & 127u), dy = cy + step * float((code >> 7) & 127u),
-                                dz = cz + step * float((code >> 14) & 127u);
-                    dist2[j] = dx * dx + dy * dy + dz * dz;
+                    const float dx = cx + step * float(code & kOffsetMask), dy = cy + step * float((code >> kOffsetBits) & kOffsetMask),
+                                dz = cz + step * float((code >> (2 * kOffsetBits)) & kOffsetMask);
+                    const float d2 = dx * dx + dy * dy + dz * dz;
+                    std::memcpy(&dist2[j], &d2, 4);
                 }
+                size_t count = 0;
                 for (size_t j = 0; j < m; ++j) {
-                    if (dist2[j] > worst) continue;
+                    near_ones[count] = uint32_t(j);
+                    count += dist2[j] <= worst;
+                }
+                for (size_t w = 0; w < count; ++w) {
+                    const size_t j = near_ones[w];
                     const uint32_t code = in[j];
-                    const float along = (cx + step * float(code & 127u)) * n.x() +
-                                        (cy + step * float((code >> 7) & 127u)) * n.y() +
-                                        (cz + step * float((code >> 14) & 127u)) * n.z();
-                    if (!(along >= lo && along <= hi)) {
-                        turned_away = std::min(turned_away, dist2[j]);
-                        continue;
-                    }
-                    near.offer(dist2[j], cells.index[begin + j], k);
-                    if (near.kept == k) worst = near.d2(k - 1);
+                    const float dx = cx + step * float(code & kOffsetMask), dy = cy + step * float((code >> kOffsetBits) & kOffsetMask),
+                                dz = cz + step * float((code >> (2 * kOffsetBits)) & kOffsetMask);
+                    const float a = dx * n.x() + dy * n.y() + dz * n.z();
+                    const bool in_band = (a >= lo) & (a <= hi);
+                    turned_away = std::min(turned_away, in_band ? uint32_t(kInfBits) : dist2[j]);
+                    near.insert(in_band ? uint64_t(dist2[j]) << 32 | cells.index[begin + j] : ~uint64_t(0), k);
                 }
             }
-            if (near.kept == k && double(near.d2(k - 1)) <= r2) break;
-            if (radius >= reach_) break;
-            inner2 = r2;
+            if (near.full(k) || last) break;
         }
-        kept_out = near.kept > 0 && turned_away < near.d2(near.kept - 1);
+        near.finish(k);
+        kept_out = near.kept > 0 && turned_away < near.worst(near.kept);
     }
 
     // Each vertex: its k nearest samples on its side within the reach (if it finds any). When its
