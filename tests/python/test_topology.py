@@ -283,3 +283,25 @@ def test_auto_can_be_cancelled_in_every_stage():
     for stage in stages:
         with pytest.raises(scanquad.Cancelled):
             scanquad.quad_mesh(p, target_faces=400, topology="auto", progress=lambda s, f, stop=stage: s != stop)
+
+
+@pytest.mark.skipif(not os.path.exists(CGAL_DATA), reason="libcgal-demo is not installed")
+def test_thin_parts_do_not_hide_the_handles_of_the_data(tmp_path_factory):
+    """Issue 23: CGAL's elephant (genus 3: two tusks joining its trunk, its tail's loop) and 3torus
+    (genus 3, sharp thin rims), 100k area-uniform samples as the fidelity benchmark draws them. Their
+    thin parts split the voxel shell's inside into many cavities; the estimate from the filled
+    solid still finds every handle (before: unknown, so no handle at all). The quality preset
+    opens the 3torus's three (measured: genus 3; the elephant gets one of its three)."""
+    import zlib
+    import bench_data
+    cache = str(tmp_path_factory.mktemp("cgal"))
+    paths = bench_data.cgal_models(cache, ("elephant", "3torus"))
+    for name in ("elephant", "3torus"):
+        verts, tris = bench_data.read_off(paths[name])
+        points = bench_data.sample_triangles(verts, tris, 100_000, zlib.crc32(("%s:0" % name).encode()))
+        m = scanquad.quad_mesh(points, target_faces=2000, topology="auto")
+        assert m.report["genus_estimate"] == 3, (name, m.report["genus_estimate"])
+        _guarantees(m)
+        if name == "3torus":
+            q = scanquad.quad_mesh(points, target_faces=8000, **scanquad.PRESETS["quality"])
+            assert _guarantees(q)["genus"] == 3 and q.report["components"] == 1
