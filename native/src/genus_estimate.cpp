@@ -202,6 +202,9 @@ GenusEstimate estimate_genus(const std::vector<Vec3f>& all, double spacing, cons
             if (std::find(sizes.begin(), sizes.end(), voxel) != sizes.end()) continue;  // clamped to the same size
             sizes.push_back(voxel);
             out = estimate_at(points, lo, hi, voxel, close, margin);
+            // A part thinner than the closing's thickening fills in whole (no cavity left, as a
+            // sparse torus's tube does): then the plain thickening of one voxel.
+            if (out.genus < 0 && close > 0) out = estimate_at(points, lo, hi, voxel, 0, margin);
             if (out.genus >= 0) found.push_back(out);
         }
         if (found.empty() || (found.size() < 2 && sizes.size() > 1)) continue;
