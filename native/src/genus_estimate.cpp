@@ -203,8 +203,12 @@ GenusEstimate estimate_genus(const std::vector<Vec3f>& all, double spacing, cons
             sizes.push_back(voxel);
             out = estimate_at(points, lo, hi, voxel, close, margin);
             // A part thinner than the closing's thickening fills in whole (no cavity left, as a
-            // sparse torus's tube does): then the plain thickening of one voxel.
-            if (out.genus < 0 && close > 0) out = estimate_at(points, lo, hi, voxel, 0, margin);
+            // sparse torus's tube does): then the plain thickening of one voxel decides, if it
+            // finds the tunnels of that filled-in solid (a leaky scan's noise finds more).
+            if (out.genus < 0 && close > 0) {
+                const GenusEstimate plain = estimate_at(points, lo, hi, voxel, 0, margin);
+                if (plain.genus >= 0 && plain.genus == out.b1) out = plain;
+            }
             if (out.genus >= 0) found.push_back(out);
         }
         if (found.empty() || (found.size() < 2 && sizes.size() > 1)) continue;

@@ -5,7 +5,7 @@
 // voxels the outside does not reach) are filled, which gives the solid the surface bounds, and
 // the solid is eroded by less than it was thickened (a closing: the noise's narrow tunnels stay
 // shut; where that leaves no cavity, a part thinner than the thickening, the plain thickening of
-// one voxel is used). That solid's complement is connected, so its genus is b1 = b0 - chi (chi: Euler
+// one voxel is used if it finds as many tunnels). That solid's complement is connected, so its genus is b1 = b0 - chi (chi: Euler
 // characteristic of the union of its closed voxels). Thin parts (ears, fins, tusks) only fill the
 // solid in where the shell touches itself, so they split the inside into several cavities without
 // changing it (issue 23: the elephant, genus 3, split into 66 cavities, which an estimate from the

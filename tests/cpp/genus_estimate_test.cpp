@@ -80,6 +80,18 @@ TEST(GenusEstimate, ThinPartsThatSplitTheInsideKeepTheGenus) {
     EXPECT_EQ(g.b2, 2);
 }
 
+TEST(GenusEstimate, SparseTorusIsGenusOne) {
+    // 3,000 samples, the tube about 6 spacings across: the closing's thicker shell fills the tube
+    // in whole, and the one-voxel shell decides (it finds the filled solid's one tunnel).
+    test::Rng rng(3);
+    std::vector<Vec3> p;
+    for (int i = 0; i < 3000; ++i) {
+        const double u = rng.uniform(0, 2 * M_PI), v = rng.uniform(0, 2 * M_PI), r = 1.0 + 0.35 * std::cos(v);
+        p.emplace_back(r * std::cos(u), r * std::sin(u), 0.35 * std::sin(v));
+    }
+    EXPECT_EQ(estimate(p).genus, 1);
+}
+
 TEST(GenusEstimate, DoubleTorusIsGenusTwo) {
     const Vec3 a(-0.85, 0, 0), b(0.85, 0, 0);
     std::vector<Vec3> p;
