@@ -488,4 +488,40 @@ InterconnectResult interconnect(const KdTree& tree, const std::vector<Vec3>& ver
     return result;
 }
 
+int64_t drop_lone_tiles(InterconnectResult& joined, int64_t tiles) {
+    const auto lone_tile = [&](const BoundaryLoop& loop) {
+        const int32_t f = loop.empty() ? -1 : loop[0].face;
+        return loop.size() == 4 && f >= 0 && f < tiles &&
+               std::all_of(loop.begin(), loop.end(), [&](const BoundaryEdge& e) { return e.face == f; });
+    };
+    if (std::all_of(joined.loops.begin(), joined.loops.end(), lone_tile)) return 0;  // nothing else to close over them
+    std::vector<uint8_t> lone(joined.quads.size(), 0);
+    int64_t count = 0;
+    std::vector<BoundaryLoop> loops;
+    for (BoundaryLoop& loop : joined.loops) {
+        if (lone_tile(loop)) {
+            lone[size_t(loop[0].face)] = 1;
+            ++count;
+        } else {
+            loops.push_back(std::move(loop));
+        }
+    }
+    if (count == 0) {
+        joined.loops = std::move(loops);
+        return 0;
+    }
+    std::vector<int32_t> index(joined.quads.size(), -1);
+    std::vector<Quad> quads;
+    for (size_t f = 0; f < joined.quads.size(); ++f)
+        if (!lone[f]) {
+            index[f] = int32_t(quads.size());
+            quads.push_back(joined.quads[f]);
+        }
+    for (BoundaryLoop& loop : loops)
+        for (BoundaryEdge& e : loop) e.face = index[size_t(e.face)];
+    joined.quads = std::move(quads);
+    joined.loops = std::move(loops);
+    return count;
+}
+
 }  // namespace scanquad

@@ -53,4 +53,11 @@ Vec3 edge_normal(const Vec3& a, const Vec3& b, const Vec3& centroid, const Vec3&
 InterconnectResult interconnect(const KdTree& tree, const std::vector<Vec3>& vertices, std::vector<Quad> tiles,
                                 const InterconnectOptions& options, Progress* progress = nullptr);
 
+//! Along the surface (issue 23), a tile the interconnection joined to nothing (a piece of one
+//! tile: a loop of its own 4 edges) would close on itself as two faces back to back, a piece of its
+//! own (the dino's soles). Leaves such tiles out of `joined` (quads and loops; the faces of the
+//! loops renumbered), unless they are all there is; `tiles`: #T, the tiles first in
+//! joined.quads. Returns how many; their vertices are left unused.
+int64_t drop_lone_tiles(InterconnectResult& joined, int64_t tiles);
+
 }  // namespace scanquad

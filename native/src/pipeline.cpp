@@ -28,6 +28,25 @@
 namespace scanquad {
 namespace {
 
+// Drops the vertices no quad uses; `bounds` (one per vertex, or empty) follow.
+void drop_unused_vertices(Mesh& mesh, std::vector<Box3>& bounds) {
+    std::vector<int32_t> index(mesh.vertices.size(), -1);
+    for (const Quad& q : mesh.quads)
+        for (int32_t v : q) index[size_t(v)] = 0;
+    std::vector<Vec3> vertices;
+    std::vector<Box3> boxes;
+    for (size_t v = 0; v < index.size(); ++v) {
+        if (index[v] < 0) continue;
+        index[v] = int32_t(vertices.size());
+        vertices.push_back(mesh.vertices[v]);
+        if (!bounds.empty()) boxes.push_back(bounds[v]);
+    }
+    for (Quad& q : mesh.quads)
+        for (int32_t& v : q) v = index[size_t(v)];
+    mesh.vertices = std::move(vertices);
+    bounds = std::move(boxes);
+}
+
 class StageClock {
 public:
     StageClock(Report& report, Progress& progress) : report_(report), progress_(progress) {}
@@ -141,7 +160,7 @@ void unfold_pleats(Mesh& mesh, const SampleSurface& surface, const OrientedSampl
 // One run of the pipeline. With surface_adjacency, when the base it builds falls into several
 // pieces, it stops after the fill-up with `apart` set (see quad_mesh).
 Mesh quad_mesh_once(const PointsView& view, const Options& options, const ProgressFn& progress_fn, Report& report,
-                    bool reverse_pieces, bool& apart) {
+                    bool reverse_pieces, bool drop_lone, bool& apart) {
     Progress progress(progress_fn);
     StageClock clock(report, progress);
 
@@ -254,8 +273,10 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
     ic.keep_orientation = true;
     ic.adjacency = along;
     ic.reverse_pieces = reverse_pieces;
+    const int64_t tile_count = int64_t(tile_quads.size());
     InterconnectResult joined = interconnect(tree, mesh.vertices, std::move(tile_quads), ic, &progress);
     report.interconnect_relaxed = joined.relaxed;
+    const int64_t lone = along && drop_lone ? drop_lone_tiles(joined, tile_count) : 0;
     if (along) report.interconnect_pieces = int64_t(joined.loops.size());
     mesh.quads = std::move(joined.quads);
     clock.end();
@@ -283,6 +304,13 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
         report.warnings.push_back("the fill-up finished " + std::to_string(fill.split_vertices) +
                                   " loop(s) with one extra vertex each");
     clock.end();
+    // The vertices of tiles left out: dropped, with the samples' boxes taken first (vertex i is
+    // leaf i until then).
+    std::vector<Box3> early_bounds;
+    if (lone > 0) {
+        early_bounds = sample_bounds(tree_points, tree, mesh);
+        drop_unused_vertices(mesh, early_bounds);
+    }
     if (along && check_mesh(mesh).components > 1) {
         report.interconnect_pieces = check_mesh(mesh).components;
         apart = true;
@@ -296,7 +324,7 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
         options.smooth_iterations > 0 || (options.subdivision_levels > 0 && options.project_subdivision)) {
         clock.begin("sample_index");
         surface = std::make_unique<SampleSurface>(local.points);
-        bounds = sample_bounds(tree_points, tree, mesh);
+        bounds = lone > 0 ? std::move(early_bounds) : sample_bounds(tree_points, tree, mesh);
         clock.end();
     }
     // The samples' orientation depends on the samples only: computed once for the reduction, both
@@ -442,25 +470,29 @@ Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn&
     // Along the surface, the tiles' orientation first: reversing a piece to join it is right less
     // often than the tiles (quality preset, 8000 faces, seed 0, the base at 2000 faces: cow
     // Hausdorff 11.9% with reversals, 4.2% without; elk 7.7% and 1.9%). Only when without
-    // reversals the base falls into several closed meshes (armadillo, hand) are they allowed; and
-    // when even then (repeated points, a needle, text: each part's links too few), the paper's
-    // construction closes the samples as one, as before surface_adjacency.
+    // reversals the base falls into several closed meshes (armadillo, hand) are they allowed;
+    // when even then, the tiles the interconnection joined to nothing are left out (dino: five
+    // lone tiles on its soles, each closed on itself, Hausdorff 6.65% -> 2.43%); and when even
+    // then (repeated points, a needle, text: each part's links too few), the paper's construction
+    // closes the samples as one, as before surface_adjacency.
     bool apart = false;
-    Mesh mesh = quad_mesh_once(view, options, progress_fn, report, false, apart);
+    Mesh mesh = quad_mesh_once(view, options, progress_fn, report, false, false, apart);
     if (!apart) return mesh;
     int64_t pieces = report.interconnect_pieces;
-    Report again;
-    apart = false;
-    mesh = quad_mesh_once(view, options, progress_fn, again, true, apart);
-    if (!apart) {
-        report = std::move(again);
-        return mesh;
+    for (const bool reverse : {true, false}) {
+        Report again;
+        apart = false;
+        mesh = quad_mesh_once(view, options, progress_fn, again, reverse, !reverse, apart);
+        if (!apart) {
+            report = std::move(again);
+            return mesh;
+        }
+        pieces = again.interconnect_pieces;
     }
-    pieces = again.interconnect_pieces;
     Options paper = options;
     paper.surface_adjacency = false;
     Report last;
-    mesh = quad_mesh_once(view, paper, progress_fn, last, false, apart);
+    mesh = quad_mesh_once(view, paper, progress_fn, last, false, false, apart);
     last.interconnect_pieces = pieces;  // the report says so; nothing for the user to do
     report = std::move(last);
     return mesh;

@@ -191,3 +191,24 @@ TEST(Interconnect, DeterministicForTheSameInput) {
         EXPECT_EQ(a.joined.loops[0][k].face, b.joined.loops[0][k].face);
     }
 }
+
+TEST(Interconnect, LoneTilesAreLeftOutAndTheLoopsRenumbered) {
+    // Three tiles: 0 and 2 joined by connector 3 into one piece, tile 1 joined to nothing.
+    InterconnectResult joined;
+    joined.quads = {{0, 1, 2, 3}, {4, 5, 6, 7}, {8, 9, 10, 11}, {1, 8, 11, 2}};
+    joined.loops = {{{0, 0}, {1, 3}, {8, 2}, {9, 2}, {10, 2}, {11, 3}, {2, 0}, {3, 0}},
+                    {{4, 1}, {5, 1}, {6, 1}, {7, 1}}};
+    EXPECT_EQ(drop_lone_tiles(joined, 3), 1);
+    const std::vector<Quad> kept{{0, 1, 2, 3}, {8, 9, 10, 11}, {1, 8, 11, 2}};
+    EXPECT_EQ(joined.quads, kept);
+    ASSERT_EQ(joined.loops.size(), 1u);
+    const std::vector<int32_t> faces{0, 2, 1, 1, 1, 2, 0, 0};  // tile 2 is face 1 now, connector 3 face 2
+    for (size_t k = 0; k < faces.size(); ++k) EXPECT_EQ(joined.loops[0][k].face, faces[k]) << k;
+    // Lone tiles that are all there is are kept: nothing would close over them.
+    InterconnectResult alone;
+    alone.quads = {{0, 1, 2, 3}, {4, 5, 6, 7}};
+    alone.loops = {{{0, 0}, {1, 0}, {2, 0}, {3, 0}}, {{4, 1}, {5, 1}, {6, 1}, {7, 1}}};
+    EXPECT_EQ(drop_lone_tiles(alone, 2), 0);
+    EXPECT_EQ(alone.quads.size(), 2u);
+    EXPECT_EQ(alone.loops.size(), 2u);
+}

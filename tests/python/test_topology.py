@@ -305,3 +305,22 @@ def test_thin_parts_do_not_hide_the_handles_of_the_data(tmp_path_factory):
         if name == "3torus":
             q = scanquad.quad_mesh(points, target_faces=8000, **scanquad.PRESETS["quality"])
             assert _guarantees(q)["genus"] == 3 and q.report["components"] == 1
+
+
+@pytest.mark.skipif(not os.path.exists(CGAL_DATA), reason="libcgal-demo is not installed")
+def test_lone_tiles_do_not_send_the_quality_preset_back_to_the_paper_construction(tmp_path_factory):
+    """Issue 23: along the surface, five tiles of CGAL's dino (four on its soles) join nothing and
+    closed on themselves as two faces back to back, so the base fell into 6 pieces and the quality
+    preset meshed it with the paper's construction (Hausdorff 6.65%, 1,461 self-intersecting
+    pairs). Left out, the pieces around close over them: one piece along the surface (measured:
+    2.43%, 251 pairs)."""
+    import zlib
+    import bench_data
+    paths = bench_data.cgal_models(str(tmp_path_factory.mktemp("cgal")), ("dino",))
+    verts, tris = bench_data.read_off(paths["dino"])
+    points = bench_data.sample_triangles(verts, tris, 100_000, zlib.crc32(b"dino:0"))
+    m = scanquad.quad_mesh(points, target_faces=8000, **scanquad.PRESETS["quality"])
+    c = _guarantees(m)
+    assert c["genus"] == 0 and c["components"] == 1
+    assert m.report["interconnect_pieces"] == 1  # no fallback: the paper's construction records the pieces
+    assert c["self_intersections"] < 400
