@@ -212,9 +212,8 @@ GenusEstimate estimate_genus(const std::vector<Vec3f>& all, double spacing, cons
             if (out.genus >= 0) found.push_back(out);
         }
         if (found.empty() || (found.size() < 2 && sizes.size() > 1)) continue;
-        std::vector<GenusEstimate> sorted = found;
-        std::stable_sort(sorted.begin(), sorted.end(), [](const GenusEstimate& a, const GenusEstimate& b) { return a.genus < b.genus; });
-        return sorted[(sorted.size() - 1) / 2];
+        std::stable_sort(found.begin(), found.end(), [](const GenusEstimate& a, const GenusEstimate& b) { return a.genus < b.genus; });
+        return found[(found.size() - 1) / 2];
     }
     out.genus = -1;
     return out;

@@ -494,21 +494,15 @@ int64_t drop_lone_tiles(InterconnectResult& joined, int64_t tiles) {
         return loop.size() == 4 && f >= 0 && f < tiles &&
                std::all_of(loop.begin(), loop.end(), [&](const BoundaryEdge& e) { return e.face == f; });
     };
-    if (std::all_of(joined.loops.begin(), joined.loops.end(), lone_tile)) return 0;  // nothing else to close over them
+    const int64_t count = std::count_if(joined.loops.begin(), joined.loops.end(), lone_tile);
+    if (count == 0 || count == int64_t(joined.loops.size())) return 0;  // all lone: nothing else to close over them
     std::vector<uint8_t> lone(joined.quads.size(), 0);
-    int64_t count = 0;
     std::vector<BoundaryLoop> loops;
     for (BoundaryLoop& loop : joined.loops) {
-        if (lone_tile(loop)) {
+        if (lone_tile(loop))
             lone[size_t(loop[0].face)] = 1;
-            ++count;
-        } else {
+        else
             loops.push_back(std::move(loop));
-        }
-    }
-    if (count == 0) {
-        joined.loops = std::move(loops);
-        return 0;
     }
     std::vector<int32_t> index(joined.quads.size(), -1);
     std::vector<Quad> quads;
