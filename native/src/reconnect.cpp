@@ -27,22 +27,112 @@ constexpr int kRepairPasses = 7;
 
 // The faces' reference normals (reference_normals) from one index of the oriented samples, and
 // the turn they take on the mesh as it stands (`sign`): what a face changed by a try is judged by.
+// Each face's normal before the turn and its agreement with the face are kept, so a try recomputes
+// only the faces it changed; the turn's sum runs over the faces in order, as reference_normals'.
 struct References {
     const OrientedSamples& o;
     const NearestNeighbors index;
     int neighbors;
     double sign = 1.0;
+    std::vector<Vec3> raw;       //!< per face of the mesh as it stands, before the turn
+    std::vector<double> agree;   //!< raw . the face's area normal
     std::vector<uint32_t> idx;
     std::vector<double> d2;
 
     References(const OrientedSamples& oriented, int k) : o(oriented), index(oriented.points), neighbors(k) {}
 
-    std::vector<Vec3> all(const Mesh& m, double& turn) { return reference_normals(m, index, o.normals, neighbors, &turn); }
+    Vec3 unturned(const Mesh& m, const Quad& q) {
+        return oriented_normal_at(index, o.normals, quad_centre(m.vertices, q), neighbors, idx, d2);
+    }
 
-    Vec3 of(const Mesh& m, const Quad& q) {
-        return sign * oriented_normal_at(index, o.normals, quad_centre(m.vertices, q), neighbors, idx, d2);
+    Vec3 of(const Mesh& m, const Quad& q) { return sign * unturned(m, q); }
+
+    // The mesh as it stands, every face: the state kept, and the references turned by `sign`.
+    std::vector<Vec3> reset(const Mesh& m) {
+        raw.resize(m.quads.size());
+        agree.resize(m.quads.size());
+        for (size_t f = 0; f < m.quads.size(); ++f) {
+            raw[f] = unturned(m, m.quads[f]);
+            agree[f] = raw[f].dot(area_normal(m.vertices, m.quads[f]));
+        }
+        return turned(raw, agree, sign);
+    }
+
+    // A try `m`: the faces `changed` recomputed from the state kept, the new state in `raw_out`,
+    // `agree_out` and `turn`.
+    std::vector<Vec3> update(const Mesh& m, const std::vector<int32_t>& changed, std::vector<Vec3>& raw_out,
+                             std::vector<double>& agree_out, double& turn) {
+        raw_out = raw;
+        agree_out = agree;
+        for (int32_t f : changed) {
+            raw_out[size_t(f)] = unturned(m, m.quads[size_t(f)]);
+            agree_out[size_t(f)] = raw_out[size_t(f)].dot(area_normal(m.vertices, m.quads[size_t(f)]));
+        }
+        return turned(raw_out, agree_out, turn);
+    }
+
+    // To the side most faces agree with (area-weighted), as reference_normals turns them.
+    static std::vector<Vec3> turned(const std::vector<Vec3>& r, const std::vector<double>& a, double& turn) {
+        double agreement = 0.0;
+        for (double x : a) agreement += x;
+        turn = agreement < 0.0 ? -1.0 : 1.0;
+        std::vector<Vec3> out(r.size());
+        for (size_t f = 0; f < out.size(); ++f) out[f] = turn < 0.0 ? Vec3(-r[f]) : r[f];
+        return out;
     }
 };
+
+// The faces of `b` that differ from those of `a` (same face count): another quad, or a corner moved.
+std::vector<int32_t> changed_faces(const Mesh& a, const Mesh& b) {
+    std::vector<int32_t> out;
+    for (size_t f = 0; f < a.quads.size(); ++f) {
+        const Quad &p = a.quads[f], &q = b.quads[f];
+        bool changed = p != q;
+        for (int k = 0; k < 4 && !changed; ++k) changed = a.vertices[size_t(p[size_t(k)])] != b.vertices[size_t(q[size_t(k)])];
+        if (changed) out.push_back(int32_t(f));
+    }
+    return out;
+}
+
+// The self-intersecting pairs of `m` with at least one face in `faces` (increasing), each once:
+// an index over those faces and the faces whose boxes meet theirs, so a try's count is the mesh's
+// less the pairs of the faces it changed, before and after.
+int64_t intersections_touching(const Mesh& m, const std::vector<int32_t>& faces) {
+    if (faces.empty()) return 0;
+    Eigen::AlignedBox3d box;
+    for (int32_t f : faces)
+        for (int32_t v : m.quads[size_t(f)]) box.extend(m.vertices[size_t(v)]);
+    std::vector<int32_t> near;  // global face of each local one
+    std::vector<int32_t> corners;
+    std::vector<int64_t> offsets{0};
+    std::vector<int32_t> local_of_changed;
+    size_t next = 0;
+    for (size_t f = 0; f < m.quads.size(); ++f) {
+        Eigen::AlignedBox3d b;
+        for (int32_t v : m.quads[f]) b.extend(m.vertices[size_t(v)]);
+        const bool changed = next < faces.size() && faces[next] == int32_t(f);
+        if (changed) ++next;
+        if (!changed && !b.intersects(box)) continue;
+        if (changed) local_of_changed.push_back(int32_t(near.size()));
+        near.push_back(int32_t(f));
+        corners.insert(corners.end(), m.quads[f].begin(), m.quads[f].end());
+        offsets.push_back(int64_t(corners.size()));
+    }
+    const FaceIntersectionIndex index(m.vertices.data(), int64_t(m.vertices.size()), corners.data(), offsets.data(),
+                                      int64_t(near.size()));
+    int64_t count = 0;
+    std::vector<int32_t> met;
+    for (int32_t local : local_of_changed) {
+        index.intersecting_faces(local, met);
+        const int32_t f = near[size_t(local)];
+        for (int32_t other : met) {
+            const int32_t g = near[size_t(other)];
+            // A pair of two changed faces is counted from its first.
+            if (!std::binary_search(faces.begin(), faces.end(), g) || g > f) ++count;
+        }
+    }
+    return count;
+}
 
 int64_t count_folded(const Mesh& m, const std::vector<Vec3>& reference) {
     int64_t n = 0;
@@ -65,9 +155,10 @@ bool can_rotate(const Mesh& m, const VertexFaces& vf, int32_t f1, int k, int opt
 }
 
 // The samples of `samples` whose distance to the surface a change from `a` to `b` (same faces
-// count) may alter: those in the box of the changed faces' corners in both, grown by their mean
-// edge length twice.
-std::vector<Vec3f> samples_near_change(const std::vector<Vec3f>& samples, const Mesh& a, const Mesh& b) {
+// count; `changed`, changed_faces) may alter: those in the box of the changed faces' corners in
+// both, grown by their mean edge length twice.
+std::vector<Vec3f> samples_near_change(const std::vector<Vec3f>& samples, const Mesh& a, const Mesh& b,
+                                       const std::vector<int32_t>& changed) {
     Eigen::AlignedBox3d box;
     double edges = 0.0;
     int64_t count = 0;
@@ -78,12 +169,7 @@ std::vector<Vec3f> samples_near_change(const std::vector<Vec3f>& samples, const 
             ++count;
         }
     };
-    for (size_t f = 0; f < a.quads.size(); ++f) {
-        const Quad &p = a.quads[f], &q = b.quads[f];
-        bool changed = p != q;
-        for (int k = 0; k < 4 && !changed; ++k) changed = a.vertices[size_t(p[size_t(k)])] != b.vertices[size_t(q[size_t(k)])];
-        if (changed) add(a, p), add(b, q);
-    }
+    for (int32_t f : changed) add(a, a.quads[size_t(f)]), add(b, b.quads[size_t(f)]);
     std::vector<Vec3f> out;
     if (count == 0) return out;
     const double margin = 2.0 * edges / double(count);
@@ -111,7 +197,7 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
     const MeshCheck check_before = check_mesh(mesh);
     int64_t intersections = options.no_new_intersections ? count_self_intersections(mesh).count : 0;
     References refs(oriented, options.reference_neighbors);
-    std::vector<Vec3> reference = refs.all(mesh, refs.sign);
+    std::vector<Vec3> reference = refs.reset(mesh);
     int64_t folded = stats.folded = count_folded(mesh, reference);
     if (double(folded) > options.max_folded_share * double(mesh.quads.size())) return stats;
     // The samples' mean distance: exact before and after the stage, followed in between through
@@ -169,16 +255,24 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
             // The best that passes the whole checks: fresh references, the mesh's guarantees, the samples' distance.
             std::stable_sort(tries.begin(), tries.end());
             for (Try& t : tries) {
+                const std::vector<int32_t> changed = changed_faces(mesh, t.mesh);
                 double turn = 1.0;
-                std::vector<Vec3> r = refs.all(t.mesh, turn);
+                std::vector<Vec3> raw;
+                std::vector<double> agree;
+                std::vector<Vec3> r = refs.update(t.mesh, changed, raw, agree, turn);
                 const int64_t now_folded = count_folded(t.mesh, r);
                 if (now_folded > folded || !same_topology(check_before, check_mesh(t.mesh))) continue;
                 // No more self-intersections (issue 23: refused as folds are).
-                const int64_t crossings = options.no_new_intersections ? count_self_intersections(t.mesh).count : 0;
-                if (crossings > intersections) continue;
+                const int64_t crossings = options.no_new_intersections
+                    ? intersections - intersections_touching(mesh, changed) + intersections_touching(t.mesh, changed)
+                    : 0;
+                if (crossings > intersections) {
+                    ++stats.refused_intersections;
+                    continue;
+                }
                 double change = 0.0;
                 if (bounded) {
-                    const std::vector<Vec3f> local = samples_near_change(check_samples, mesh, t.mesh);
+                    const std::vector<Vec3f> local = samples_near_change(check_samples, mesh, t.mesh, changed);
                     change = (surface_distance(local, t.mesh).mean - surface_distance(local, mesh).mean) *
                              double(local.size()) / double(check_samples.size());
                     if (mean + change > max_mean) continue;
@@ -187,6 +281,8 @@ ReconnectStats reconnect_bad_quads(Mesh& mesh, const SampleSurface& surface, con
                 intersections = crossings;
                 mesh = std::move(t.mesh);
                 reference = std::move(r);
+                refs.raw = std::move(raw);
+                refs.agree = std::move(agree);
                 refs.sign = turn;
                 stats.bad_after = t.bad;
                 folded = now_folded;

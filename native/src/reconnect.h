@@ -36,6 +36,7 @@ struct ReconnectStats {
     int64_t bad_before = 0, bad_after = 0;   //!< quads with a corner below kBadCornerSine
     int64_t tried = 0;                       //!< rotations tried (topologically valid)
     int64_t kept = 0;                        //!< rotations kept
+    int64_t refused_intersections = 0;       //!< tries refused for a self-intersection they add
     int64_t folded = 0;                      //!< folded quads before the stage
     double mean_before = 0.0, mean_after = 0.0;  //!< the samples' mean distance (0 without a bound)
     bool reverted = false;  //!< the samples ended farther than the bound: the stage was undone

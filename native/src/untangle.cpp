@@ -37,10 +37,6 @@ struct FaceTopology {
     }
 };
 
-Vec3 area_normal(const std::vector<Vec3>& v, const Quad& q) {
-    return (v[size_t(q[2])] - v[size_t(q[0])]).cross(v[size_t(q[3])] - v[size_t(q[1])]);
-}
-
 // `set` (sorted face indices) grown by `rings` rings of faces sharing a vertex; sorted.
 std::vector<int32_t> grow(const Mesh& m, const FaceTopology& t, std::vector<int32_t> set, int rings,
                           std::vector<uint8_t>& mark) {

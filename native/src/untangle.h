@@ -47,6 +47,12 @@ struct UntangleStats {
 Vec3 oriented_normal_at(const NearestNeighbors& index, const std::vector<Vec3>& normals, const Vec3& p, int neighbors,
                         std::vector<uint32_t>& idx, std::vector<double>& d2);
 
+//! Twice the area vector of quad q (the cross product of its diagonals): what the references'
+//! turn is weighted by.
+inline Vec3 area_normal(const std::vector<Vec3>& v, const Quad& q) {
+    return (v[size_t(q[2])] - v[size_t(q[0])]).cross(v[size_t(q[3])] - v[size_t(q[1])]);
+}
+
 //! Reference normals of the #F faces of the closed quad mesh, without ground truth: the #N
 //! `points` carry consistently oriented `normals` (orientation.h, oriented_normals); a face's
 //! reference is the unit sum of the normals of the `neighbors` points nearest to its centre. The

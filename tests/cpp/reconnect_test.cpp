@@ -6,6 +6,7 @@
 #include "reconnect.h"
 
 #include "exceptions.h"
+#include "self_intersection.h"
 #include "opt_helpers.h"
 #include "singularity.h"
 #include "untangle.h"
@@ -211,4 +212,37 @@ TEST(Reconnect, ThePipelineReportsWhatItReconnected) {
     };
     EXPECT_TRUE(has(r, "reconnect"));
     EXPECT_FALSE(has(plain_report, "reconnect"));
+}
+
+TEST(Reconnect, RefusesRotationsThatMakeFacesIntersect) {
+    // A flat ellipsoid built along the surface at 2000 faces (the quality preset's construction and
+    // smoothing, no reconnection yet): some of its best rotations would make faces intersect.
+    const std::vector<Vec3> cloud = ellipsoid(20000, Vec3(3.0, 1.0, 0.3));
+    Options o;
+    o.target_faces = 2000;
+    o.adaptive = o.regular_reduction = true;
+    o.rectify_iterations = 3;
+    o.smooth_iterations = 20;
+    o.fill_weight_size = 0.5;
+    o.subdivision_levels = 1;
+    o.project_subdivision = true;
+    o.reduce_singularities = o.repair_corners = o.surface_adjacency = true;
+    const Mesh base = run_pipeline(cloud, o);
+    ASSERT_GT(bad_quads(base), 0);
+    const std::vector<Vec3f> samples = to_float(cloud);
+    const SampleSurface surface(samples);
+    const OrientedSamples oriented = oriented_samples(surface);
+    const int64_t before = count_self_intersections(base).count;
+    ReconnectOptions ro;
+    ro.no_new_intersections = true;
+    Mesh refusing = base;
+    const ReconnectStats r = reconnect_bad_quads(refusing, surface, oriented, ro);
+    EXPECT_GE(r.kept, 1);
+    EXPECT_GE(r.refused_intersections, 1);
+    EXPECT_LE(count_self_intersections(refusing).count, before);
+    ro.no_new_intersections = false;
+    Mesh free = base;
+    const ReconnectStats f = reconnect_bad_quads(free, surface, oriented, ro);
+    EXPECT_EQ(f.refused_intersections, 0);
+    EXPECT_GT(count_self_intersections(free).count, before);  // what the refusals keep out
 }
