@@ -55,9 +55,15 @@ public:
         start_ = std::chrono::steady_clock::now();
         progress_.begin(stage);
     }
+    // A stage run again (the joining, tried on the same tiles) adds to its first entry.
     void end() {
         const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-        report_.seconds.emplace_back(stage_, s);
+        const auto it = std::find_if(report_.seconds.begin(), report_.seconds.end(),
+                                     [&](const auto& e) { return e.first == stage_; });
+        if (it == report_.seconds.end())
+            report_.seconds.emplace_back(stage_, s);
+        else
+            it->second += s;
         total_ += s;
         progress_.end();
     }
@@ -157,21 +163,41 @@ void unfold_pleats(Mesh& mesh, const SampleSurface& surface, const OrientedSampl
     }
 }
 
-// One run of the pipeline. With surface_adjacency, when the base it builds falls into several
-// pieces, it stops after the fill-up with `apart` set (see quad_mesh).
-Mesh quad_mesh_once(const PointsView& view, const Options& options, const ProgressFn& progress_fn, Report& report,
-                    bool reverse_pieces, bool drop_lone, bool& apart) {
-    Progress progress(progress_fn);
-    StageClock clock(report, progress);
+// The construction up to the oriented tiles: built once, the joining may be tried on it again.
+struct Tiles {
+    LocalPoints local;
+    std::vector<Vec3f> subsample;  // with surface_adjacency, the construction's samples beyond kSurfaceSamples
+    KdTree tree;
+    LeafAdjacency adjacency;       // with surface_adjacency
+    std::vector<Vec3> leaves;      // vertex i is leaf i
+    std::vector<Quad> quads;       // oriented (orientation.h)
+    int64_t final_base_faces = 0;  // the singularity reduction's target (0: none)
+    bool keep_flow = false;
 
+    const std::vector<Vec3f>& samples() const { return subsample.empty() ? local.points : subsample; }
+    const LeafAdjacency* along(const Options& o) const { return o.surface_adjacency ? &adjacency : nullptr; }
+};
+
+void warn_once(Report& report, const std::string& warning) {
+    if (std::find(report.warnings.begin(), report.warnings.end(), warning) == report.warnings.end())
+        report.warnings.push_back(warning);
+}
+
+LocalPoints read_points(const PointsView& view, StageClock& clock, Report& report) {
     clock.begin("input");
     LocalPoints local = prepare_points(view);
     report.points = int64_t(local.points.size());
     report.points_dropped = local.dropped;
     if (local.dropped)
-        report.warnings.push_back("dropped " + std::to_string(local.dropped) + " points with NaN or Inf coordinates");
+        warn_once(report, "dropped " + std::to_string(local.dropped) + " points with NaN or Inf coordinates");
     clock.end();
+    return local;
+}
 
+// The kd-tree, the leaf vertices and the oriented tiles (paper 3, 5.2's rectification).
+Tiles build_tiles_of(LocalPoints local, const Options& options, Progress& progress, StageClock& clock, Report& report) {
+    Tiles out;
+    out.local = std::move(local);
     // target_faces counts the final faces: each subdivision level multiplies the base's by 4.
     const int64_t base_faces = options.target_faces > 0
         ? std::max<int64_t>(6, std::llround(double(options.target_faces) / double(int64_t(1) << (2 * options.subdivision_levels))))
@@ -180,9 +206,9 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
                                              : tiles_for_leaf_size(report.points, options.leaf_size);
     if (4 * tiles > report.points) {
         const int64_t most = report.points / 4;
-        report.warnings.push_back("target_faces=" + std::to_string(options.target_faces) + " needs at least " +
-                                  std::to_string(4 * tiles) + " points (one per vertex); meshed with " +
-                                  std::to_string(4 * most - 2) + " faces instead");
+        warn_once(report, "target_faces=" + std::to_string(options.target_faces) + " needs at least " +
+                              std::to_string(4 * tiles) + " points (one per vertex); meshed with " +
+                              std::to_string(4 * most - 2) + " faces instead");
         tiles = most;
     }
     // With singularity reduction the tree is built finer and simplified back to the face count
@@ -190,10 +216,9 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
     // fewer than kSimplifyTiles tiles have too few vertices of valence 4 or more to collapse.
     // Plain adaptive mode keeps its frames' flow through the reduction; adaptive_regular trades it for
     // regular vertices with axis mode's two rules below (double tori, clean clouds: docs/benchmarks.md).
-    const bool keep_flow = options.adaptive && !options.regular_reduction;
-    int64_t final_base_faces = 0;
+    const bool keep_flow = out.keep_flow = options.adaptive && !options.regular_reduction;
     if (options.reduce_singularities && tiles >= kSimplifyTiles) {
-        final_base_faces = base_faces > 0 ? std::min(base_faces, 4 * tiles - 2) : 4 * tiles - 2;
+        out.final_base_faces = base_faces > 0 ? std::min(base_faces, 4 * tiles - 2) : 4 * tiles - 2;
         // Not when keeping the flow: there the frames already lay the quads along the shape, and the
         // extra collapses cut across that flow (bent tube: 84% of the edges aligned fell to 64%).
         // Nor along the surface: collapsing a finer base undoes where its construction put the
@@ -203,10 +228,9 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
     }
 
     // The construction's samples: all, or with surface_adjacency at most kSurfaceSamples of them.
-    std::vector<Vec3f> subsample;
-    if (options.surface_adjacency && local.points.size() > kSurfaceSamples)
-        subsample = even_subsample(local.points, kSurfaceSamples);
-    std::vector<Vec3f>& tree_points = subsample.empty() ? local.points : subsample;
+    if (options.surface_adjacency && out.local.points.size() > kSurfaceSamples)
+        out.subsample = even_subsample(out.local.points, kSurfaceSamples);
+    std::vector<Vec3f>& tree_points = out.subsample.empty() ? out.local.points : out.subsample;
     SampleGraph graph;
     if (options.surface_adjacency) {
         clock.begin("surface_graph");
@@ -229,25 +253,23 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
         weights = curvature_weights(tree_points, graph, tiles, 0.5, 8.0);
         tree_options.weights = &weights;
     }
-    const KdTree tree = build_kdtree(tree_points, tiles, tree_options, &progress);
+    out.tree = build_kdtree(tree_points, tiles, tree_options, &progress);
+    const KdTree& tree = out.tree;
     clock.end();
 
     clock.begin("leaf_fit");
     LeafFitStats fit_stats;
-    Mesh mesh;
-    mesh.vertices = fit_leaves(tree_points, tree, fit_stats, &progress, options.threads);
-    report.leaves = int64_t(mesh.vertices.size());
+    out.leaves = fit_leaves(tree_points, tree, fit_stats, &progress, options.threads);
+    report.leaves = int64_t(out.leaves.size());
     report.tiles = tiles;
     report.leaf_plane_fallbacks = fit_stats.plane_fallbacks;
     report.leaf_clipped = fit_stats.clipped;
     clock.end();
 
     clock.begin("tiles");
-    LeafAdjacency adjacency;
-    if (options.surface_adjacency) adjacency = leaf_adjacency(renumber(graph, tree.order), tree);
+    if (options.surface_adjacency) out.adjacency = leaf_adjacency(renumber(graph, tree.order), tree);
     graph = SampleGraph();  // its memory is not needed past here
-    const LeafAdjacency* along = options.surface_adjacency ? &adjacency : nullptr;
-    std::vector<Quad> tile_quads = build_tiles(tree, mesh.vertices, along);
+    out.quads = build_tiles(tree, out.leaves, out.along(options));
     if (options.rectify_iterations > 0) {
         std::vector<Eigen::Matrix3d> frames;  // adaptive: each tile's own axes (empty: world axes)
         const std::vector<Eigen::AlignedBox3d> bounds = tile_frame_bounds(tree_points, tree, frames);
@@ -255,7 +277,7 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
         // the paper's boxes alone.
         std::vector<PrincipalBox> principal;
         if (options.adaptive) principal = tile_principal_boxes(tree_points, tree);
-        rectify_tiles(mesh.vertices, tile_quads, options.rectify_iterations, &bounds, &frames,
+        rectify_tiles(out.leaves, out.quads, options.rectify_iterations, &bounds, &frames,
                       principal.empty() ? nullptr : &principal, &progress);
     }
     clock.end();
@@ -264,19 +286,29 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
     clock.begin("orient_tiles");
     OrientationOptions orientation;
     orientation.threads = options.threads;
-    report.tiles_reversed = orient_tiles(tree_points, tree, mesh.vertices, tile_quads, orientation);
+    report.tiles_reversed = orient_tiles(tree_points, tree, out.leaves, out.quads, orientation);
     clock.end();
 
+    return out;
+}
+
+// The interconnection and the fill-up on `tiles` (paper 4.1, 4.2). Along the surface, when the
+// base falls into several pieces, `apart` is set and the mesh is left as the fill-up made it.
+// `lone`: the tiles left out (drop_lone); their vertices are dropped, the samples' boxes in `bounds`.
+Mesh join_tiles(const Tiles& tiles, const Options& options, bool reverse_pieces, bool drop_lone, Progress& progress,
+                StageClock& clock, Report& report, int64_t& lone, std::vector<Box3>& bounds, bool& apart) {
+    const LeafAdjacency* along = tiles.along(options);
     clock.begin("interconnect");
     InterconnectOptions ic;
     ic.lambda = options.interconnect_lambda;
     ic.keep_orientation = true;
     ic.adjacency = along;
     ic.reverse_pieces = reverse_pieces;
-    const int64_t tile_count = int64_t(tile_quads.size());
-    InterconnectResult joined = interconnect(tree, mesh.vertices, std::move(tile_quads), ic, &progress);
+    Mesh mesh;
+    mesh.vertices = tiles.leaves;
+    InterconnectResult joined = interconnect(tiles.tree, mesh.vertices, tiles.quads, ic, &progress);
     report.interconnect_relaxed = joined.relaxed;
-    const int64_t lone = along && drop_lone ? drop_lone_tiles(joined, tile_count) : 0;
+    lone = along && drop_lone ? drop_lone_tiles(joined, int64_t(tiles.quads.size())) : 0;
     if (along) report.interconnect_pieces = int64_t(joined.loops.size());
     mesh.quads = std::move(joined.quads);
     clock.end();
@@ -289,7 +321,7 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
     fo.weight_data = options.fill_weight_data;
     fo.bridges = options.fill_bridges;
     fo.max_merges = options.fill_max_merges;
-    if (fo.weight_data > 0.0 || fo.bridges) fo.samples = &tree_points;
+    if (fo.weight_data > 0.0 || fo.bridges) fo.samples = &tiles.samples();
     fo.adjacency = along;
     const FillUpStats fill = fill_up(mesh, joined.loops, fo, &progress);
     report.fillup_relaxed = fill.relaxed;
@@ -300,31 +332,39 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
     report.bridges_split = fill.bridges_split;
     report.bridges_merged = fill.bridges_merged;
     report.genus = fill.bridges_merged;
-    if (fill.split_vertices)
-        report.warnings.push_back("the fill-up finished " + std::to_string(fill.split_vertices) +
-                                  " loop(s) with one extra vertex each");
     clock.end();
     // The vertices of tiles left out: dropped, with the samples' boxes taken first (vertex i is
     // leaf i until then).
-    std::vector<Box3> early_bounds;
+    bounds.clear();
     if (lone > 0) {
-        early_bounds = sample_bounds(tree_points, tree, mesh);
-        drop_unused_vertices(mesh, early_bounds);
+        bounds = sample_bounds(tiles.samples(), tiles.tree, mesh);
+        drop_unused_vertices(mesh, bounds);
     }
-    if (along && check_mesh(mesh).components > 1) {
-        report.interconnect_pieces = check_mesh(mesh).components;
-        apart = true;
-        return mesh;
+    if (along) {
+        const int64_t components = check_mesh(mesh).components;
+        if (components > 1) {
+            report.interconnect_pieces = components;
+            apart = true;
+            return mesh;
+        }
     }
+    if (fill.split_vertices)
+        report.warnings.push_back("the fill-up finished " + std::to_string(fill.split_vertices) +
+                                  " loop(s) with one extra vertex each");
+    return mesh;
+}
 
-    // Mesh optimisation (paper 5.2 and beyond), in the local frame of the samples.
+// The mesh optimisation (paper 5.2 and beyond), in the local frame of the samples, then the mesh
+// to the world and outward.
+void finish_mesh(Mesh& mesh, const Tiles& tiles, const Options& options, int64_t lone, std::vector<Box3> early_bounds,
+                 Progress& progress, StageClock& clock, Report& report) {
     std::unique_ptr<SampleSurface> surface;
     std::vector<Box3> bounds;
     if (options.reduce_singularities || options.untangle || options.repair_corners || options.reconnect_bad_quads ||
         options.smooth_iterations > 0 || (options.subdivision_levels > 0 && options.project_subdivision)) {
         clock.begin("sample_index");
-        surface = std::make_unique<SampleSurface>(local.points);
-        bounds = lone > 0 ? std::move(early_bounds) : sample_bounds(tree_points, tree, mesh);
+        surface = std::make_unique<SampleSurface>(tiles.local.points);
+        bounds = lone > 0 ? std::move(early_bounds) : sample_bounds(tiles.samples(), tiles.tree, mesh);
         clock.end();
     }
     // The samples' orientation depends on the samples only: computed once for the reduction, both
@@ -341,10 +381,10 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
         SingularityOptions so;
         so.oriented = &oriented_once();
         so.reference_neighbors = uo.reference_neighbors;
-        so.target_faces = final_base_faces;
+        so.target_faces = tiles.final_base_faces;
         so.no_new_intersections = options.surface_adjacency;
         // Not when keeping the flow: the operations it allows cut across it (bent tube: 83% -> 75% aligned).
-        if (options.subdivision_levels > 0 && !keep_flow) so.corner_floor = kCornerFloor;
+        if (options.subdivision_levels > 0 && !tiles.keep_flow) so.corner_floor = kCornerFloor;
         const SingularityStats s = reduce_singularities(mesh, *surface, bounds, so, &progress);
         report.singularity_rotations = s.rotations;
         report.singularity_vertex_rotations = s.vertex_rotations;
@@ -452,13 +492,20 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
     }
 
     clock.begin("orient");
-    for (Vec3& p : mesh.vertices) p = local.to_world(p);
+    for (Vec3& p : mesh.vertices) p = tiles.local.to_world(p);
     report.flipped_outward = orient_outward(mesh);
     clock.end();
+}
 
-    report.vertices = int64_t(mesh.vertices.size());
-    report.faces = int64_t(mesh.quads.size());
-    report.seconds.emplace_back("total", clock.total());
+// One run: tiles, joining, finishing (no retries).
+Mesh quad_mesh_plain(const PointsView& view, const Options& options, Progress& progress, StageClock& clock,
+                     Report& report) {
+    const Tiles tiles = build_tiles_of(read_points(view, clock, report), options, progress, clock, report);
+    int64_t lone = 0;
+    std::vector<Box3> bounds;
+    bool apart = false;
+    Mesh mesh = join_tiles(tiles, options, false, false, progress, clock, report, lone, bounds, apart);
+    finish_mesh(mesh, tiles, options, lone, std::move(bounds), progress, clock, report);
     return mesh;
 }
 
@@ -467,34 +514,48 @@ Mesh quad_mesh_once(const PointsView& view, const Options& options, const Progre
 Mesh quad_mesh(const PointsView& view, const Options& options, const ProgressFn& progress_fn, Report& report) {
     check_options(options);
     if (options.topology_auto) return quad_mesh_components(view, options, progress_fn, report);
-    // Along the surface, the tiles' orientation first: reversing a piece to join it is right less
-    // often than the tiles (quality preset, 8000 faces, seed 0, the base at 2000 faces: cow
-    // Hausdorff 11.9% with reversals, 4.2% without; elk 7.7% and 1.9%). Only when without
-    // reversals the base falls into several closed meshes (armadillo, hand) are they allowed;
-    // when even then, the tiles the interconnection joined to nothing are left out (dino: five
-    // lone tiles on its soles, each closed on itself, Hausdorff 6.65% -> 2.43%); and when even
-    // then (repeated points, a needle, text: each part's links too few), the paper's construction
-    // closes the samples as one, as before surface_adjacency.
-    bool apart = false;
-    Mesh mesh = quad_mesh_once(view, options, progress_fn, report, false, false, apart);
-    if (!apart) return mesh;
-    int64_t pieces = report.interconnect_pieces;
-    for (const bool reverse : {true, false}) {
-        Report again;
-        apart = false;
-        mesh = quad_mesh_once(view, options, progress_fn, again, reverse, !reverse, apart);
-        if (!apart) {
-            report = std::move(again);
-            return mesh;
+    Progress progress(progress_fn);
+    StageClock clock(report, progress);
+    Mesh mesh;
+    if (!options.surface_adjacency) {
+        mesh = quad_mesh_plain(view, options, progress, clock, report);
+    } else {
+        // Along the surface, the tiles' orientation first: reversing a piece to join it is right less
+        // often than the tiles (quality preset, 8000 faces, seed 0, the base at 2000 faces: cow
+        // Hausdorff 11.9% with reversals, 4.2% without; elk 7.7% and 1.9%). Only when without
+        // reversals the base falls into several closed meshes (armadillo, hand) are they allowed;
+        // when even then, the tiles the interconnection joined to nothing are left out (dino: five
+        // lone tiles on its soles, each closed on itself, Hausdorff 6.65% -> 2.43%); and when even
+        // then (repeated points, a needle, text: each part's links too few), the paper's construction
+        // closes the samples as one, as before surface_adjacency. The tiles are built once for
+        // the three joinings.
+        const Tiles tiles = build_tiles_of(read_points(view, clock, report), options, progress, clock, report);
+        bool apart = true;
+        int64_t pieces = 0;
+        // Each joining: (pieces may be reversed, lone tiles left out).
+        const std::pair<bool, bool> attempts[] = {{false, false}, {true, false}, {false, true}};
+        for (const auto& [reverse, drop_lone] : attempts) {
+            int64_t lone = 0;
+            std::vector<Box3> bounds;
+            apart = false;
+            mesh = join_tiles(tiles, options, reverse, drop_lone, progress, clock, report, lone, bounds, apart);
+            if (!apart) {
+                finish_mesh(mesh, tiles, options, lone, std::move(bounds), progress, clock, report);
+                break;
+            }
+            pieces = report.interconnect_pieces;
         }
-        pieces = again.interconnect_pieces;
+        if (apart) {
+            // The paper's construction from the samples as given (the tiles reordered them).
+            Options paper = options;
+            paper.surface_adjacency = false;
+            mesh = quad_mesh_plain(view, paper, progress, clock, report);
+            report.interconnect_pieces = pieces;  // the report says so; nothing for the user to do
+        }
     }
-    Options paper = options;
-    paper.surface_adjacency = false;
-    Report last;
-    mesh = quad_mesh_once(view, paper, progress_fn, last, false, false, apart);
-    last.interconnect_pieces = pieces;  // the report says so; nothing for the user to do
-    report = std::move(last);
+    report.vertices = int64_t(mesh.vertices.size());
+    report.faces = int64_t(mesh.quads.size());
+    report.seconds.emplace_back("total", clock.total());
     return mesh;
 }
 
