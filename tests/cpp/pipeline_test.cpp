@@ -211,6 +211,31 @@ TEST(Pipeline, ReportsStagesAndProgress) {
     EXPECT_NEAR(r.seconds.back().second, sum, 1e-9);
 }
 
+TEST(Pipeline, TheJoiningTriedAgainCountsEachStageOnce) {
+    // Along the surface, 50 points each repeated 40 times link into too few pieces to join: the
+    // joining is tried on the same tiles three times, then the paper's construction meshes the
+    // samples. Each stage is reported once, with the time of every try (the surface graph's too).
+    std::vector<Vec3> cloud;
+    for (const Vec3& p : sphere(50))
+        for (int k = 0; k < 40; ++k) cloud.push_back(p);
+    Options o;
+    o.target_faces = 200;
+    o.surface_adjacency = true;
+    Report r;
+    const Mesh m = quad_mesh(view_of(cloud), o, ProgressFn(), r);
+    expect_guarantees(m);
+    EXPECT_GT(r.interconnect_pieces, 1);  // what sent it to the paper's construction
+    std::set<std::string> names;
+    double sum = 0;
+    for (size_t i = 0; i + 1 < r.seconds.size(); ++i) {
+        EXPECT_TRUE(names.insert(r.seconds[i].first).second) << r.seconds[i].first << " twice";
+        sum += r.seconds[i].second;
+    }
+    EXPECT_TRUE(names.count("surface_graph"));
+    EXPECT_EQ(r.seconds.back().first, "total");
+    EXPECT_NEAR(r.seconds.back().second, sum, 1e-9);
+}
+
 TEST(Pipeline, CancelThrowsInEveryStage) {
     const auto cloud = sphere(5000);
     for (const std::string stop_at : {"input", "kdtree", "leaf_fit", "tiles", "orient_tiles", "interconnect", "fillup", "orient"}) {
