@@ -248,8 +248,10 @@ Tiles build_tiles_of(LocalPoints local, const Options& options, Progress& progre
     std::vector<float> weights;
     if (options.surface_adjacency) {
         tree_options.graph = &graph;
-        // Curved and thin parts get more of the fixed tile budget: a leaf would bend by at most
-        // half a radian, and no region gets more than 8 times its share by area.
+        // Curved and thin parts get more of the fixed tile budget: weight grows with a leaf's bend
+        // beyond half a radian, up to 8 times a region's share by area (a leaf's size goes with the
+        // inverse square root of its weight, so this bounds the bend less than the squared weight
+        // would; that one starves the flat regions: docs/benchmarks.md, "One sampling is one draw").
         weights = curvature_weights(tree_points, graph, tiles, 0.5, 8.0);
         tree_options.weights = &weights;
     }
