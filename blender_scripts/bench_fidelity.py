@@ -12,6 +12,8 @@ cloud was sampled from. Run it in Blender (QuadriFlow and the renders need it); 
     --models bunny00 elephant     only these (CGAL model names, "kitten", "torus"; NAME:POINTS
                                   gives one cloud its own point count)
     --points 100000 1400000       every chosen model at each of these point counts
+    --seed 0 1                    the samplings (each a base of the per-model seeds); with several,
+                                  each cloud at each, named "<cloud> seed N"
     --target-faces 8000           the target face count of every method
     --preset raw --opt untangle=False --opt fill_size_weight=0.3
                                   ScanQuad's options: a preset, then KEY=VALUE overrides (Python
@@ -129,9 +131,10 @@ def load_truth(model, cache, log):
                 components=topo["components"], note=note)
 
 
-def make_cloud(model, n, args, log):
-    """dict(name, model, points, seed, truth=dict(kind, ..., genus, components, diag, samples))."""
-    seed = cloud_seed(model, args.seed)
+def make_cloud(model, n, base, args, log):
+    """dict(name, model, points, seed, truth=dict(kind, ..., genus, components, diag, samples)):
+    sampling `base` (--seed) of the model."""
+    seed = cloud_seed(model, base)
     if model == "kitten":
         paths = bench_data.cgal_files(args.cache, [KITTEN])
         if not paths:
@@ -157,6 +160,8 @@ def make_cloud(model, n, args, log):
     ref = truth.get("verts", truth["samples"]) if box is None else box
     truth["diag"] = bench_data.bbox_diagonal(ref)
     name = model if n == 100_000 or model == "kitten" else "%s %s" % (model, short(n))
+    if len(args.seed) > 1:
+        name += " seed %d" % base
     return dict(name=name, model=model, points=points, seed=seed, truth=truth,
                 key="%s-%d-seed%d-t%d" % (model, len(points), seed, args.target_faces))
 
@@ -326,8 +331,8 @@ def run(scanquad, args, log):
     if args.json:
         os.makedirs(mesh_dir(args.json), exist_ok=True)
     rows = []
-    for model, n in cloud_specs(args):
-        cloud = make_cloud(model, n, args, log)
+    for model, n, base in [(m, n, b) for b in args.seed for m, n in cloud_specs(args)]:
+        cloud = make_cloud(model, n, base, args, log)
         if cloud is None:
             continue
         truth = cloud["truth"]
@@ -457,6 +462,8 @@ def one_line(label, r, truth):
                 r["seconds"]))
 
 
+BAR_H_PCT, BAR_MEAN_PCT = 2.0, 0.06  # issue 23: at or better than Poisson+QuadriFlow
+
 LEGEND = """H: two-sided Hausdorff distance to the true surface, mean: the mean of the two one-sided
 mean distances, both in %% of the true surface's bounding-box diagonal (%s area-uniform samples of
 each surface, the mesh's vertices added to its own; the kitten's true surface is its 5,210 scan
@@ -470,9 +477,29 @@ def markdown(rows, options, args, argv):
                  if r.get(m, {}).get("ok")} - {None})
     what = '`scanquad.PRESETS["%s"]`' % args.preset + "".join(", %s" % o for o in args.opt or [])
     what += ", threads=%s" % options["threads"]
-    return ("Made by `%s` at %d target faces, %s.\n\n%s\n%s\n" % (
+    return ("Made by `%s` at %d target faces, %s.\n\n%s\n%s\n\n%s\n" % (
         command_line(argv), args.target_faces, what, table(rows),
-        LEGEND % (format(SAMPLES, ","), " and ".join(by) or "-", what)))
+        LEGEND % (format(SAMPLES, ","), " and ".join(by) or "-", what), summary(rows)))
+
+
+def summary(rows):
+    """Against issue 23's bars, per method: the clouds within them and the intersecting pairs in all."""
+    parts = []
+    for method, label in (("scanquad", "ScanQuad"), ("peer", "Poisson+QuadriFlow")):
+        meshed = [r for r in rows if r.get(method, {}).get("ok")]
+        if not meshed:
+            continue
+        tried = sum(1 for r in rows if method in r)
+        within = sum(r[method]["h_pct"] <= BAR_H_PCT for r in meshed)
+        close = sum(r[method]["mean_pct"] <= BAR_MEAN_PCT for r in meshed)
+        genus = sum(topology_text(r[method]) == topology_text(dict(r["truth"], closed=True, manifold=True))
+                    for r in meshed)
+        pairs = sum(r[method]["self_intersections"] for r in meshed)
+        parts.append("%s: of %d clouds (%d meshed), H <= %.1f%% on %d, mean <= %.2f%% on %d, the true "
+                     "genus on %d; self-intersecting pairs in all: %s" % (
+                         label, tried, len(meshed), BAR_H_PCT, within, BAR_MEAN_PCT, close, genus,
+                         format(pairs, ",")))
+    return "Within the bars of issue 23: " + ". ".join(parts) + "." if parts else ""
 
 
 def command_line(argv):
@@ -524,7 +551,7 @@ def parse(argv):
                                 description=__doc__.split("\n\n")[0])
     p.add_argument("--models", nargs="+", help="models (CGAL names, kitten, torus; NAME:POINTS)")
     p.add_argument("--points", nargs="+", type=lambda s: int(float(s)), help="point counts (default 100000)")
-    p.add_argument("--seed", type=int, default=0, help="base of the per-model sampling seeds")
+    p.add_argument("--seed", type=int, nargs="+", default=[0], help="samplings: bases of the per-model seeds")
     p.add_argument("--target-faces", type=int, default=8000)
     p.add_argument("--preset", default="quality")
     p.add_argument("--opt", action="append", metavar="KEY=VALUE", help="a quad_mesh option over the preset")
